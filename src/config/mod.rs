@@ -278,6 +278,10 @@ pub struct SimConfig {
     /// The node's onboard-INS outputs (parameters `odom_rate_hz`,
     /// `px4_timestamp_zero`, `ins_heading_error_deg`).
     pub ins_outputs: InsOutputConfig,
+    /// ROS `use_sim_time`: the node's clock is `/clock` (pacing, stamps and
+    /// the truth stale check) instead of the system clock. Only the ROS
+    /// adapter reads it.
+    pub use_sim_time: bool,
 }
 
 /// Outputs of the node's onboard INS (issue 3, "Outputs").
@@ -316,6 +320,7 @@ impl Default for SimConfig {
             frames: FrameIds::default(),
             truth: TruthConfig::default(),
             ins_outputs: InsOutputConfig::default(),
+            use_sim_time: false,
         }
     }
 }

@@ -678,6 +678,13 @@ fn general_params() -> Vec<Param> {
             },
         )
         .startup_only(),
+        Param::boolean(
+            "use_sim_time",
+            "ROS simulated time: pace the scenario, stamp every output and judge the truth stream's age by /clock (rosgraph_msgs/Clock) instead of the system clock",
+            |c| c.use_sim_time,
+            |c, v| c.use_sim_time = v,
+        )
+        .startup_only(),
         Param::string("imu_frame_id", Check::FrameId, "frame_id of imu/data", |c| c.frames.imu.clone(), |c, v| {
             c.frames.imu = v.into();
             Ok(())
@@ -1035,8 +1042,8 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
-        // 11 general + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment) + 9 g-sensitivity + 15 truth + 3 INS outputs.
-        assert_eq!(n, 11 + 7 + 2 * 30 + 9 + 15 + 3);
+        // 12 general + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment) + 9 g-sensitivity + 15 truth + 3 INS outputs.
+        assert_eq!(n, 12 + 7 + 2 * 30 + 9 + 15 + 3);
     }
 
     #[test]

@@ -3,8 +3,10 @@
 //! change goes through [`crate::frames`].
 //!
 //! Conventions of the published messages:
-//! - Stamps: `ros_time = wall-clock time at node start + scenario time`, so
-//!   stamps are exactly periodic and strictly monotonic ([`StampClock`]).
+//! - Stamps: `ros_time = ROS time at scenario start + scenario time` (the
+//!   system clock, or the first `/clock` with `use_sim_time`), so stamps are
+//!   exactly periodic and strictly monotonic; with a followed truth stream,
+//!   the truth's own stamps ([`StampClock`]).
 //! - `imu/data`: body FLU axes in `frames.imu`; no orientation
 //!   (`orientation_covariance[0] = -1`); covariance diagonals are the per-axis
 //!   white-noise variances `stddev^2` of the SDF noise model (as gz-sensors
@@ -32,23 +34,67 @@ use super::msgs::{
 use crate::config::ImuModelConfig;
 use crate::earth::{self, Geodetic};
 use crate::frames;
+use crate::sim::follow::{FollowHandle, ImuTruthSample, OdometrySample};
 use crate::types::{FixStatus, GpsFix, ImuSample, TimeNs, TruthState};
 
 /// Variance put on the diagonal for quantities a message carries but the
 /// sensor does not measure (angular velocity in `gps/vel`) [unit^2].
 pub const UNMEASURED_VARIANCE: f64 = 1e6;
 
-/// Maps scenario time to ROS time: `start_ns` is the wall-clock time (ns since
-/// the Unix epoch) that corresponds to scenario time 0.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StampClock {
-    pub start_ns: i64,
+/// Maps simulator time to ROS time.
+///
+/// - [`StampClock::Offset`]: a built-in scenario; `start_ns` is the ROS time
+///   (ns since the Unix epoch, or the first `/clock` value with
+///   `use_sim_time`) of scenario time 0: `stamp = start + t`.
+/// - [`StampClock::Follow`]: a followed truth stream; the stamp of simulator
+///   time `t` is the truth's own time base ([`FollowHandle::ros_stamp_ns`],
+///   which follows the re-anchoring after a simulator restart), so the
+///   outputs carry the stamps of the truth they were made from.
+#[derive(Debug, Clone)]
+pub enum StampClock {
+    Offset { start_ns: i64 },
+    Follow(FollowHandle),
 }
 
 impl StampClock {
-    pub fn stamp(&self, t_ns: TimeNs) -> Time {
-        Time::from_nanos(self.start_ns.saturating_add(t_ns.min(i64::MAX as u64) as i64))
+    /// ROS time of simulator time `t_ns` [ns].
+    pub fn stamp_ns(&self, t_ns: TimeNs) -> i64 {
+        match self {
+            StampClock::Offset { start_ns } => offset_stamp_ns(*start_ns, t_ns),
+            // An event exists only after the first odometry sample, so the
+            // time base exists; 0 would only mark a broken invariant.
+            StampClock::Follow(h) => h.ros_stamp_ns(t_ns).unwrap_or(0),
+        }
     }
+
+    pub fn stamp(&self, t_ns: TimeNs) -> Time {
+        Time::from_nanos(self.stamp_ns(t_ns))
+    }
+
+    /// PX4 `(timestamp, timestamp_sample)` [us] of an INS output made at
+    /// simulator time `sample_t_ns` (`elapsed_us` = the node's time since
+    /// scenario start, system or `/clock`).
+    ///
+    /// - Scenario: `timestamp` = time since start, `timestamp_sample` =
+    ///   scenario time (both from start, as before).
+    /// - Follow: both are the truth stamp of the output in microseconds, the
+    ///   time base of the truth stream (sim time of Gazebo / PX4 SITL with
+    ///   `use_sim_time`): the node has no other clock in that base, and the
+    ///   output is made as soon as its truth is there (negative stamps give 0).
+    pub fn px4_times_us(&self, elapsed_us: u64, sample_t_ns: TimeNs) -> (u64, u64) {
+        match self {
+            StampClock::Offset { .. } => (elapsed_us, sample_t_ns / 1000),
+            StampClock::Follow(_) => {
+                let us = u64::try_from(self.stamp_ns(sample_t_ns) / 1000).unwrap_or(0);
+                (us, us)
+            }
+        }
+    }
+}
+
+/// `start + t` [ns], saturating.
+pub fn offset_stamp_ns(start_ns: i64, t_ns: TimeNs) -> i64 {
+    start_ns.saturating_add(t_ns.min(i64::MAX as u64) as i64)
 }
 
 fn v(v: &Vector3<f64>) -> RosVector3 {
@@ -174,6 +220,35 @@ pub fn truth_odometry(t: &TruthState, origin: &Geodetic, world_frame_id: &str, b
     }
 }
 
+/// A received truth `nav_msgs/Odometry` as the follower's input: the header
+/// stamp, the pose (world frame of `truth.frame`) and the twist (body frame
+/// per REP-105, or the world frame with `truth.velocity_frame = world`) as
+/// they are; frames and every check are the follower's
+/// ([`crate::sim::follow`]).
+pub fn odometry_sample(m: &Odometry) -> OdometrySample {
+    let p = m.pose.pose.position;
+    let q = m.pose.pose.orientation;
+    let (l, a) = (m.twist.twist.linear, m.twist.twist.angular);
+    OdometrySample {
+        stamp_ns: m.header.stamp.to_nanos(),
+        position: Vector3::new(p.x, p.y, p.z),
+        orientation: nalgebra::Quaternion::new(q.w, q.x, q.y, q.z),
+        linear_velocity: Vector3::new(l.x, l.y, l.z),
+        angular_velocity: Vector3::new(a.x, a.y, a.z),
+    }
+}
+
+/// A received noiseless `sensor_msgs/Imu` as the follower's input (body axes
+/// of `truth.frame`; orientation and covariances are not used).
+pub fn imu_truth_sample(m: &Imu) -> ImuTruthSample {
+    let (w, f) = (m.angular_velocity, m.linear_acceleration);
+    ImuTruthSample {
+        stamp_ns: m.header.stamp.to_nanos(),
+        angular_velocity: Vector3::new(w.x, w.y, w.z),
+        linear_acceleration: Vector3::new(f.x, f.y, f.z),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -201,8 +276,9 @@ mod tests {
 
     #[test]
     fn stamps_are_offset_scenario_time() {
-        let c = StampClock { start_ns: 1_700_000_000_000_000_000 };
+        let c = StampClock::Offset { start_ns: 1_700_000_000_000_000_000 };
         assert_eq!(c.stamp(4_000_000).to_nanos(), 1_700_000_000_004_000_000);
+        assert_eq!(c.px4_times_us(7, 4_000_000), (7, 4000));
     }
 
     #[test]
@@ -294,5 +370,55 @@ mod tests {
         let o = truth_odometry(&t, &origin(), "map", "base_link", Time::ZERO);
         let p = o.pose.pose.position;
         assert!((p.x + 20.0).abs() < 1e-6 && (p.y - 10.0).abs() < 1e-6 && (p.z - 5.0).abs() < 1e-6, "{p:?}");
+    }
+
+    #[test]
+    fn odometry_message_to_follow_sample() {
+        let mut m = truth_odometry(&truth(0.3, Vector3::new(1.0, 2.0, -0.5)), &origin(), "map", "base_link", Time::new(12, 500_000_000));
+        m.pose.pose.position = Point { x: 1.5, y: -2.0, z: 3.25 };
+        m.pose.pose.orientation = Quaternion { x: 0.1, y: 0.2, z: 0.3, w: 0.9 };
+        m.twist.twist = Twist { linear: RosVector3 { x: 4.0, y: 5.0, z: 6.0 }, angular: RosVector3 { x: 0.01, y: 0.02, z: 0.03 } };
+        let s = odometry_sample(&m);
+        assert_eq!(s.stamp_ns, 12_500_000_000);
+        assert_eq!(s.position, Vector3::new(1.5, -2.0, 3.25));
+        // nalgebra's Quaternion::new takes (w, i, j, k).
+        assert_eq!((s.orientation.w, s.orientation.i, s.orientation.j, s.orientation.k), (0.9, 0.1, 0.2, 0.3));
+        assert_eq!(s.linear_velocity, Vector3::new(4.0, 5.0, 6.0));
+        assert_eq!(s.angular_velocity, Vector3::new(0.01, 0.02, 0.03));
+        // Non-finite values pass through unchanged: the follower rejects them.
+        m.pose.pose.position.x = f64::NAN;
+        assert!(odometry_sample(&m).position.x.is_nan());
+    }
+
+    #[test]
+    fn odometry_sample_round_trips_through_the_follower() {
+        // The node's own truth/odometry (ENU/FLU) fed back to a follower at
+        // the same origin reproduces the stamp base and is accepted.
+        use crate::config::TruthConfig;
+        use crate::sim::follow::{Accepted, FollowTruth};
+        let mut cfg = TruthConfig::default();
+        cfg.origin_lat_deg = 47.397742;
+        cfg.origin_lon_deg = 8.545594;
+        cfg.origin_alt_m = 488.0;
+        let f = FollowTruth::new(&cfg).unwrap();
+        let h = f.handle();
+        let m = truth_odometry(&truth(0.3, Vector3::new(1.0, 2.0, -0.5)), &origin(), "map", "base_link", Time::new(100, 0));
+        assert_eq!(h.push_odometry(&odometry_sample(&m)), Ok(Accepted::First));
+        assert_eq!(h.ros_stamp_ns(0), Some(100_000_000_000));
+        let mut bad = m.clone();
+        bad.header.stamp = Time::new(100, 20_000_000);
+        bad.pose.pose.orientation.w = f64::NAN;
+        assert!(h.push_odometry(&odometry_sample(&bad)).is_err());
+    }
+
+    #[test]
+    fn imu_message_to_follow_sample() {
+        let s = ImuSample { t_ns: 0, gyro: Vector3::new(0.1, 0.2, 0.3), accel: Vector3::new(0.0, 0.0, -9.81) };
+        let m = imu_msg(&s, &Vector3::zeros(), &Vector3::zeros(), "imu_link", Time::new(3, 4));
+        let t = imu_truth_sample(&m);
+        assert_eq!(t.stamp_ns, 3_000_000_004);
+        // The message is FLU; the sample keeps the message's axes.
+        assert_eq!(t.angular_velocity, Vector3::new(0.1, -0.2, -0.3));
+        assert_eq!(t.linear_acceleration, Vector3::new(0.0, 0.0, 9.81));
     }
 }

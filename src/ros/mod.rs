@@ -11,8 +11,12 @@
 //!   (declare, validate, apply, watch channel to the simulation).
 //! - [`tasks`]: the simulation task (owns the simulator, paces it) and the
 //!   publish task, joined by bounded channels.
+//! - [`clock`]: ROS time, `/clock` and `use_sim_time` pacing.
+//! - [`truth_in`]: following a live vehicle (`truth.source = topic`): truth
+//!   subscriptions, the follow loop, the truth stream's `/diagnostics`.
 //! - [`node`]: puts it together; [`node::run`] is what the binary calls.
 
+pub mod clock;
 pub mod convert;
 pub mod env;
 pub mod ins_out;
@@ -20,5 +24,6 @@ pub mod msgs;
 pub mod node;
 pub mod params_bridge;
 pub mod tasks;
+pub mod truth_in;
 
 pub use node::{run, NodeError, NodeIdentity, NODE_NAME};

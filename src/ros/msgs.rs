@@ -300,6 +300,17 @@ impl InsStatus {
     pub const JAM_DEGRADED: u8 = 2;
 }
 
+/// `rosgraph_msgs/Clock`: `builtin_interfaces/Time clock` (the `/clock`
+/// topic of simulated time). ros2-client's spinner reads `/clock` as a bare
+/// `builtin_interfaces/Time`, which has the same CDR layout but another DDS
+/// type name, so it never matches a ROS 2 `/clock` writer; the node reads it
+/// with this type instead ([`super::clock`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+ros_message!(Clock, "rosgraph_msgs", "Clock");
+
 /// `diagnostic_msgs/KeyValue`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct KeyValue {

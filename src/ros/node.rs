@@ -5,16 +5,21 @@ use std::time::Duration;
 
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Context, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile, Subscription,
 };
+use tokio::sync::{mpsc, watch};
+use tokio::task::JoinHandle;
 
+use super::clock::{self, RosClock, SimTimePacing};
 use super::convert::StampClock;
 use super::env::{DiscoveryRange, RosEnv};
-use super::msgs::RosMessage;
+use super::msgs::{Clock, Imu, Odometry, RosMessage};
 use super::params_bridge::LiveConfig;
 use super::tasks::{self, InsPublishers, Pacer, Publishers, Sinks, EVENT_CHANNEL_CAPACITY};
-use crate::config::SimConfig;
+use super::truth_in::{self, TruthDiagContext, Wakers};
+use crate::config::{SimConfig, TruthSourceKind};
 use crate::sim::engine::Simulator;
+use crate::sim::follow::{FollowHandle, FollowTruth};
 
 /// Default node name (`/ins_gps_sim`).
 pub const NODE_NAME: &str = "ins_gps_sim";
@@ -29,6 +34,8 @@ pub const TOPIC_INS_STATUS: &str = "ins/status";
 /// Absolute: PX4's uXRCE-DDS client reads exactly this name (DDS `rt/fmu/in/vehicle_visual_odometry`).
 pub const TOPIC_PX4_ODOM: &str = "/fmu/in/vehicle_visual_odometry";
 pub const TOPIC_DIAGNOSTICS: &str = "/diagnostics";
+/// Simulated time (read with `use_sim_time`).
+pub const TOPIC_CLOCK: &str = "/clock";
 
 /// Writer QoS of every topic (sensors, truth, INS outputs and the PX4
 /// odometry): RELIABLE, VOLATILE, KEEP_LAST 10.
@@ -100,6 +107,13 @@ fn ros_err(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> NodeError + '_ {
     move |e| NodeError::Ros(format!("{what}: {e:?}"))
 }
 
+fn make_subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(node: &mut Node, topic: &str) -> Result<Subscription<M>, NodeError> {
+    let name = Name::parse(topic).map_err(|e| ros_err("topic name")(&e))?;
+    let qos = truth_in::truth_reader_qos();
+    let t = node.create_topic(&name, M::type_name(), &qos).map_err(|e| ros_err(topic)(&e))?;
+    node.create_subscription::<M>(&t, Some(qos)).map_err(|e| ros_err(topic)(&e))
+}
+
 fn make_publisher<M: RosMessage + serde::Serialize>(node: &mut Node, topic: &str) -> Result<Publisher<M>, NodeError> {
     let name = Name::parse(topic).map_err(|e| ros_err("topic name")(&e))?;
     let t = node.create_topic(&name, M::type_name(), &sensor_qos()).map_err(|e| ros_err(topic)(&e))?;
@@ -115,10 +129,27 @@ pub fn run(cfg: SimConfig, id: NodeIdentity) -> Result<(), NodeError> {
     rt.block_on(run_async(cfg, id, env))
 }
 
+/// The truth source of the run: a built-in scenario, or the follower of a
+/// truth topic with its handle.
+fn make_simulator(cfg: &SimConfig) -> Result<(Simulator, Option<FollowHandle>), NodeError> {
+    let sim_err = |e: &dyn std::fmt::Display| NodeError::Sim(e.to_string());
+    match cfg.truth.source {
+        TruthSourceKind::Scenario => Ok((Simulator::new(cfg.clone()).map_err(|e| sim_err(&e))?, None)),
+        TruthSourceKind::Topic => {
+            if cfg.truth.odometry_topic.is_empty() {
+                return Err(NodeError::Sim("truth.source = topic needs truth.odometry_topic".into()));
+            }
+            let f = FollowTruth::new(&cfg.truth).map_err(|e| sim_err(&e))?;
+            let h = f.handle();
+            Ok((Simulator::with_truth(cfg.clone(), Box::new(f)).map_err(|e| sim_err(&e))?, Some(h)))
+        }
+    }
+}
+
 async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), NodeError> {
-    // The simulation first: a bad scenario or noise model stops start-up
-    // before anything appears on the network.
-    let sim = Simulator::new(cfg.clone()).map_err(|e| NodeError::Sim(e.to_string()))?;
+    // The simulation first: a bad scenario, noise model or truth setting
+    // stops start-up before anything appears on the network.
+    let (sim, follow) = make_simulator(&cfg)?;
 
     let (live, sim_cfg_rx) = LiveConfig::new(cfg.clone());
     let context: Context = env.context().map_err(NodeError::Ros)?;
@@ -150,23 +181,63 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     };
     let hardware_id = format!("ins_gps_sim {}", node.fully_qualified_name());
 
-    // Scenario time 0 is now, on both clocks.
-    let clock = StampClock { start_ns: ros2_client::builtin_interfaces::Time::now().to_nanos() };
-    let pacer = Pacer { start: tokio::time::Instant::now() };
+    // Background readers (aborted at shutdown).
+    let mut readers: Vec<JoinHandle<()>> = Vec::new();
+    // ROS time: /clock with use_sim_time (ros2-client's own /clock reader
+    // has another DDS type and never matches a ROS 2 /clock writer).
+    let ros_clock = if cfg.use_sim_time {
+        let (tx, rx) = watch::channel(None);
+        let sub = make_subscription::<Clock>(&mut node, &id.topic(TOPIC_CLOCK))?;
+        readers.push(tokio::spawn(clock::clock_task(sub, tx)));
+        RosClock::Sim(rx)
+    } else {
+        RosClock::Wall
+    };
 
-    let mut sinks = Sinks::default();
-    let pub_rx = sinks.add(EVENT_CHANNEL_CAPACITY);
-    let publish = tokio::spawn(tasks::publish_task(pub_rx, pubs, live.subscribe(), clock));
-    let est_rx = sinks.add(EVENT_CHANNEL_CAPACITY);
-    let estimator = tokio::spawn(tasks::estimator_task(est_rx, ins_pubs, live.subscribe(), clock, pacer, hardware_id));
-    let simulation = tokio::spawn(tasks::simulation_task(sim, sim_cfg_rx, pacer, sinks));
+    // Follow mode: the truth readers and the truth diagnostics.
+    let wakers = Wakers::default();
+    let mut truth_topics: Option<(String, String)> = None;
+    let mut diag_stop: Option<mpsc::Sender<()>> = None;
+    let mut truth_diag: Option<JoinHandle<u64>> = None;
+    if let Some(h) = &follow {
+        let odom_topic = id.topic(&cfg.truth.odometry_topic);
+        let sub = make_subscription::<Odometry>(&mut node, &odom_topic)?;
+        readers.push(tokio::spawn(truth_in::odometry_task(sub, h.clone(), wakers.clone())));
+        let imu_topic = if cfg.truth.imu_topic.is_empty() { String::new() } else { id.topic(&cfg.truth.imu_topic) };
+        if !imu_topic.is_empty() {
+            let sub = make_subscription::<Imu>(&mut node, &imu_topic)?;
+            readers.push(tokio::spawn(truth_in::imu_task(sub, h.clone(), wakers.clone())));
+        }
+        let ctx = TruthDiagContext {
+            odometry_topic: odom_topic.clone(),
+            imu_topic: imu_topic.clone(),
+            hardware_id: hardware_id.clone(),
+            timeout_ns: (cfg.truth.timeout_s * 1e9).round() as i64,
+            use_sim_time: cfg.use_sim_time,
+        };
+        let diag_pub = make_publisher(&mut node, &ins_topics[3])?;
+        let (stop_tx, stop_rx) = mpsc::channel(1);
+        diag_stop = Some(stop_tx);
+        truth_diag = Some(tokio::spawn(truth_in::truth_diagnostics_task(h.clone(), ros_clock.clone(), diag_pub, ctx, wakers.diag.clone(), stop_rx)));
+        truth_topics = Some((odom_topic, imu_topic));
+    }
 
     let range = match env.range {
         DiscoveryRange::Localhost => "localhost",
         DiscoveryRange::Subnet => "subnet",
     };
+    let mut extra = String::new();
+    if let Some((o, i)) = &truth_topics {
+        extra.push_str(&format!(" truth=topic:{o}"));
+        if !i.is_empty() {
+            extra.push_str(&format!(" truth_imu={i}"));
+        }
+    }
+    if cfg.use_sim_time {
+        extra.push_str(" use_sim_time=true");
+    }
     println!(
-        "READY node={} domain={} discovery={range} scenario={} imu_rate_hz={} gps_rate_hz={} topics={}",
+        "READY node={} domain={} discovery={range} scenario={} imu_rate_hz={} gps_rate_hz={} topics={}{extra}",
         node.fully_qualified_name(),
         node.domain_id(),
         cfg.scenario,
@@ -176,7 +247,48 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     );
     tracing::info!("node {} running", node.fully_qualified_name());
 
-    let reason = wait_for_shutdown(simulation).await;
+    // Scenario time 0 and its ROS stamp: now on the system clock, or the
+    // first /clock with use_sim_time (waited for here, so the scenario
+    // starts with the simulation). A followed truth brings its own stamps.
+    let (clock, pacer) = match &follow {
+        Some(h) => (StampClock::Follow(h.clone()), Pacer::wall(tokio::time::Instant::now())),
+        None => match &ros_clock {
+            RosClock::Wall => (
+                StampClock::Offset { start_ns: ros2_client::builtin_interfaces::Time::now().to_nanos() },
+                Pacer::wall(tokio::time::Instant::now()),
+            ),
+            RosClock::Sim(rx) => {
+                tracing::info!("use_sim_time: waiting for the first /clock");
+                let mut rc = ros_clock.clone();
+                let first = tokio::select! {
+                    f = rc.first_ns() => f,
+                    r = shutdown_signal() => {
+                        tracing::info!("shutting down before /clock started: {r}");
+                        None
+                    }
+                };
+                let Some(origin_ns) = first else {
+                    return teardown(node, spin, context, live, readers).await;
+                };
+                (
+                    StampClock::Offset { start_ns: origin_ns },
+                    Pacer { start: tokio::time::Instant::now(), sim: Some(SimTimePacing { rx: rx.clone(), origin_ns }) },
+                )
+            }
+        },
+    };
+
+    let mut sinks = Sinks::default();
+    let pub_rx = sinks.add(EVENT_CHANNEL_CAPACITY);
+    let publish = tokio::spawn(tasks::publish_task(pub_rx, pubs, live.subscribe(), clock.clone()));
+    let est_rx = sinks.add(EVENT_CHANNEL_CAPACITY);
+    let estimator = tokio::spawn(tasks::estimator_task(est_rx, ins_pubs, live.subscribe(), clock, pacer.clone(), hardware_id));
+    let simulation = match &follow {
+        Some(h) => tokio::spawn(truth_in::follow_task(sim, sim_cfg_rx, h.clone(), wakers.sim.clone(), sinks)),
+        None => tokio::spawn(tasks::simulation_task(sim, sim_cfg_rx, pacer, sinks)),
+    };
+
+    let reason = wait_for_shutdown(simulation, &node, cfg.use_sim_time).await;
     tracing::info!("shutting down: {reason}");
     // Dropping the sim task's sinks ends the publish task; collect its counts.
     match tokio::time::timeout(Duration::from_secs(2), publish).await {
@@ -203,9 +315,36 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
         ),
         _ => tracing::warn!("estimator task did not finish in time"),
     }
-    // Tear down in order while the DDS participant still runs: the node (its
-    // drop tells the spinner to stop), the spinner with its parameter
-    // services, then the participant (the last context handle).
+    drop(diag_stop);
+    if let Some(d) = truth_diag {
+        match tokio::time::timeout(Duration::from_secs(2), d).await {
+            Ok(Ok(n)) => tracing::info!("truth diagnostics published={n}"),
+            _ => tracing::warn!("truth diagnostics task did not finish in time"),
+        }
+    }
+    if let Some(h) = &follow {
+        let c = h.counters();
+        tracing::info!(
+            "truth odometry={} imu={} rejected={} gaps={} stale_episodes={} restarts={}",
+            c.odometry_accepted,
+            c.imu_accepted,
+            c.rejected(),
+            c.gaps,
+            c.stale_episodes,
+            c.restarts
+        );
+    }
+    teardown(node, spin, context, live, readers).await
+}
+
+/// Tear down in order while the DDS participant still runs: the readers,
+/// the node (its drop tells the spinner to stop), the spinner with its
+/// parameter services, then the participant (the last context handle).
+async fn teardown(node: Node, spin: JoinHandle<()>, context: Context, live: LiveConfig, readers: Vec<JoinHandle<()>>) -> Result<(), NodeError> {
+    for r in readers {
+        r.abort();
+        let _ = r.await;
+    }
     drop(node);
     if tokio::time::timeout(Duration::from_secs(2), spin).await.is_err() {
         tracing::warn!("ROS spinner did not stop in time");
@@ -215,10 +354,8 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     Ok(())
 }
 
-/// Wait for Ctrl-C, SIGTERM or the end of the simulation task (which aborts
-/// the latter so its sinks close).
-async fn wait_for_shutdown(simulation: tokio::task::JoinHandle<()>) -> &'static str {
-    let abort = simulation.abort_handle();
+/// Ctrl-C or SIGTERM.
+async fn shutdown_signal() -> &'static str {
     #[cfg(unix)]
     let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
     #[cfg(unix)]
@@ -232,10 +369,43 @@ async fn wait_for_shutdown(simulation: tokio::task::JoinHandle<()>) -> &'static 
     };
     #[cfg(not(unix))]
     let sigterm = std::future::pending::<()>();
-    let reason = tokio::select! {
+    tokio::select! {
         _ = tokio::signal::ctrl_c() => "SIGINT",
         _ = sigterm => "SIGTERM",
-        _ = simulation => "simulation ended",
+    }
+}
+
+/// `use_sim_time` is start-up only, but ros2-client accepts every boolean
+/// set of it itself (our validator never sees it): put the start-up value
+/// back and say so. Returns whether it had changed.
+fn keep_use_sim_time(node: &Node, startup: bool) -> bool {
+    let want = ParameterValue::Boolean(startup);
+    if node.get_parameter("use_sim_time").as_ref() == Some(&want) {
+        return false;
+    }
+    tracing::warn!("use_sim_time can only be set at start-up (restart the node with -p use_sim_time:=...); keeping {startup}");
+    if let Err(e) = node.set_parameter("use_sim_time", want) {
+        tracing::warn!("cannot restore use_sim_time: {e}");
+    }
+    true
+}
+
+/// Wait for Ctrl-C, SIGTERM or the end of the simulation task (which aborts
+/// the latter so its sinks close). Meanwhile keeps `use_sim_time` at its
+/// start-up value.
+async fn wait_for_shutdown(mut simulation: JoinHandle<()>, node: &Node, use_sim_time: bool) -> &'static str {
+    let abort = simulation.abort_handle();
+    let signal = shutdown_signal();
+    tokio::pin!(signal);
+    let mut check = tokio::time::interval(Duration::from_millis(500));
+    let reason = loop {
+        tokio::select! {
+            r = &mut signal => break r,
+            _ = &mut simulation => break "simulation ended",
+            _ = check.tick() => {
+                keep_use_sim_time(node, use_sim_time);
+            }
+        }
     };
     abort.abort();
     reason

@@ -25,6 +25,7 @@ use ros2_client::Publisher;
 use tokio::sync::{mpsc, watch};
 use tokio::time::Instant;
 
+use super::clock::SimTimePacing;
 use super::convert::{self, StampClock};
 use super::ins_out;
 use super::msgs::{DiagnosticArray, Imu, InsStatus as InsStatusMsg, NavSatFix, Odometry, TwistWithCovarianceStamped, VehicleOdometry};
@@ -43,15 +44,48 @@ pub const EVENT_CHANNEL_CAPACITY: usize = 512;
 /// would double the node's message load at 1 kHz.
 pub const TRUTH_RATE_HZ: f64 = 50.0;
 
-/// Monotonic pacing: scenario time `t` is due at `start + t`.
-#[derive(Debug, Clone, Copy)]
+/// Pacing of a built-in scenario: scenario time `t` is due at `start + t`
+/// on the monotonic clock, or, with `use_sim_time`, when `/clock` reaches
+/// its first value + `t` ([`SimTimePacing`]).
+#[derive(Debug, Clone)]
 pub struct Pacer {
     pub start: Instant,
+    pub sim: Option<SimTimePacing>,
 }
 
 impl Pacer {
+    /// Monotonic pacing from `start`.
+    pub fn wall(start: Instant) -> Pacer {
+        Pacer { start, sim: None }
+    }
+
+    /// Deadline of `t_ns` on the monotonic clock (wall pacing only).
     pub fn deadline(&self, t_ns: TimeNs) -> Instant {
         self.start + Duration::from_nanos(t_ns)
+    }
+
+    /// Whether scenario time `t_ns` is due now.
+    pub fn is_due(&self, t_ns: TimeNs) -> bool {
+        match &self.sim {
+            Some(s) => s.is_due(t_ns),
+            None => self.deadline(t_ns) <= Instant::now(),
+        }
+    }
+
+    /// Wait until scenario time `t_ns` is due.
+    pub async fn wait_until(&mut self, t_ns: TimeNs) {
+        match &mut self.sim {
+            Some(s) => s.wait_until(t_ns).await,
+            None => tokio::time::sleep_until(self.start + Duration::from_nanos(t_ns)).await,
+        }
+    }
+
+    /// Scenario time elapsed on the pacing clock [us].
+    pub fn elapsed_us(&self) -> u64 {
+        match &self.sim {
+            Some(s) => s.elapsed_ns() / 1000,
+            None => self.start.elapsed().as_micros() as u64,
+        }
     }
 }
 
@@ -71,7 +105,7 @@ impl Sinks {
 
     /// Send to every sink (waiting while one is full). Sinks whose receiver
     /// is gone are dropped; `false` when none is left.
-    async fn send(&mut self, ev: SimEvent) -> bool {
+    pub(crate) async fn send(&mut self, ev: SimEvent) -> bool {
         let mut closed = Vec::new();
         for (i, s) in self.senders.iter().enumerate() {
             if s.send(ev.clone()).await.is_err() {
@@ -87,18 +121,17 @@ impl Sinks {
 
 /// Run the simulation until every sink is closed. Never returns an error: a
 /// configuration the engine refuses is logged and the previous one stays.
-pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<SimConfig>, pacer: Pacer, mut sinks: Sinks) {
+pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<SimConfig>, mut pacer: Pacer, mut sinks: Sinks) {
     let mut cfg_open = true;
     loop {
         if cfg_open && cfg_rx.has_changed().unwrap_or(false) {
             apply_config(&mut sim, &mut cfg_rx);
         }
         let t = sim.peek_next_time();
-        let deadline = pacer.deadline(t);
-        if deadline > Instant::now() {
+        if !pacer.is_due(t) {
             if cfg_open {
                 tokio::select! {
-                    _ = tokio::time::sleep_until(deadline) => {}
+                    _ = pacer.wait_until(t) => {}
                     changed = cfg_rx.changed() => {
                         // `changed()` marks the value seen: apply it now, then
                         // re-plan (a new rate may move the next event).
@@ -110,7 +143,7 @@ pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<Sim
                     }
                 }
             } else {
-                tokio::time::sleep_until(deadline).await;
+                pacer.wait_until(t).await;
             }
         }
         match sim.step() {
@@ -131,7 +164,7 @@ pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<Sim
     }
 }
 
-fn apply_config(sim: &mut Simulator, cfg_rx: &mut watch::Receiver<SimConfig>) {
+pub(crate) fn apply_config(sim: &mut Simulator, cfg_rx: &mut watch::Receiver<SimConfig>) {
     let cfg = cfg_rx.borrow_and_update().clone();
     if let Err(e) = sim.set_config(cfg) {
         tracing::error!("simulation refused the new configuration, keeping the previous one: {e}");
@@ -341,7 +374,7 @@ pub async fn estimator_task(
                     (0, 0)
                 } else {
                     let sample_ns = solution.as_ref().map_or(sample.t_ns, |s| s.nav.t_ns);
-                    (pacer.start.elapsed().as_micros() as u64, sample_ns / 1000)
+                    clock.px4_times_us(pacer.elapsed_us(), sample_ns)
                 };
                 let m = ins_out::px4_odometry(solution.as_ref(), &o, status.reset_counter, ts, ts_sample);
                 if publish(&pubs.px4, m, "/fmu/in/vehicle_visual_odometry", &mut stats.failed).await {
