@@ -180,8 +180,8 @@ fn startup_only_parameters_say_so_at_run_time() {
         // At start-up they apply.
         params::validate(&cfg, name, &v).unwrap();
     }
-    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, ins_heading_error_deg + the 15 truth.*.
-    assert!(params::specs().iter().filter(|s| !s.runtime).count() == 6 + 15);
+    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, use_sim_time, ins_heading_error_deg + the 15 truth.*.
+    assert!(params::specs().iter().filter(|s| !s.runtime).count() == 7 + 15);
     // Runtime parameters go through, bad values still explained.
     params::apply_runtime(&mut cfg, "SIM_GPS_POS_STD", &ParamValue::Double(5.0)).unwrap();
     assert_eq!(cfg.gps.pos_std_m, 5.0);
@@ -242,8 +242,8 @@ fn markdown_table_lists_every_parameter_once() {
 fn compact_table_folds_axes() {
     let t = params::markdown_table_compact();
     let rows = t.lines().filter(|l| l.starts_with("| `")).count();
-    // 11 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth + 3 INS outputs.
-    assert_eq!(rows, 11 + 7 + 2 * 9 + 1 + 15 + 3, "{t}");
+    // 12 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth + 3 INS outputs.
+    assert_eq!(rows, 12 + 7 + 2 * 9 + 1 + 15 + 3, "{t}");
     assert!(t.contains("| `imu.gyro.{x,y,z}.stddev` | double | `4.36e-5` | rad/s | a finite number in [0, 1] rad/s | yes | Gyro: white noise"), "{t}");
     assert!(t.contains("| `imu.accel.misalignment.{xy,xz,yx,yz,zx,zy}` |"), "{t}");
     assert!(t.contains("| `imu.gyro.g_sensitivity.{xx,xy,xz,yx,yy,yz,zx,zy,zz}` |"), "{t}");

@@ -396,15 +396,16 @@ mod tests {
         // the same origin reproduces the stamp base and is accepted.
         use crate::config::TruthConfig;
         use crate::sim::follow::{Accepted, FollowTruth};
-        let mut cfg = TruthConfig::default();
-        cfg.origin_lat_deg = 47.397742;
-        cfg.origin_lon_deg = 8.545594;
-        cfg.origin_alt_m = 488.0;
+        let cfg = TruthConfig { origin_lat_deg: 47.397742, origin_lon_deg: 8.545594, origin_alt_m: 488.0, ..TruthConfig::default() };
         let f = FollowTruth::new(&cfg).unwrap();
         let h = f.handle();
         let m = truth_odometry(&truth(0.3, Vector3::new(1.0, 2.0, -0.5)), &origin(), "map", "base_link", Time::new(100, 0));
         assert_eq!(h.push_odometry(&odometry_sample(&m)), Ok(Accepted::First));
         assert_eq!(h.ros_stamp_ns(0), Some(100_000_000_000));
+        // Follow mode: stamps and PX4 times are in the truth's time base.
+        let c = StampClock::Follow(h.clone());
+        assert_eq!(c.stamp_ns(4_000_000), 100_004_000_000);
+        assert_eq!(c.px4_times_us(7, 4_000_000), (100_004_000, 100_004_000));
         let mut bad = m.clone();
         bad.header.stamp = Time::new(100, 20_000_000);
         bad.pose.pose.orientation.w = f64::NAN;

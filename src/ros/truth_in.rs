@@ -297,8 +297,9 @@ pub fn truth_status(s: &FollowStatus, st: &TruthDiagState, now_ns: Option<i64>, 
     } else if recent_fault && newest_fault.is_some() {
         (DiagnosticStatus::WARN, newest_fault.map(|f| f.to_string()).unwrap_or_default())
     } else {
-        let imu = if ctx.imu_topic.is_empty() { String::new() } else { format!(", IMU {} at {} Hz", ctx.imu_topic, rate(s.imu_rate_hz)) };
-        (DiagnosticStatus::OK, format!("following truth on {} at {} Hz{imu}", ctx.odometry_topic, rate(s.odometry_rate_hz)))
+        let at = |r: Option<f64>| r.map_or_else(String::new, |r| format!(" at {r:.1} Hz"));
+        let imu = if ctx.imu_topic.is_empty() { String::new() } else { format!(", IMU {}{}", ctx.imu_topic, at(s.imu_rate_hz)) };
+        (DiagnosticStatus::OK, format!("following truth on {}{}{imu}", ctx.odometry_topic, at(s.odometry_rate_hz)))
     };
     let c = &s.counters;
     let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
