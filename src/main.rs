@@ -37,6 +37,9 @@ struct Cli {
     command: Option<Command>,
 }
 
+// Parsed once at start-up and matched away at once: boxing the large variant
+// would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the ROS 2 node (also what runs without a subcommand).
@@ -103,7 +106,7 @@ fn main() -> ExitCode {
     if let Some(cmd) = offline_command(&args) {
         return ins_gps_sim::cli::run(cmd);
     }
-    let launch = match LaunchArgs::parse(args.into_iter()) {
+    let launch = match LaunchArgs::parse(args) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("ins_gps_sim: {e}");
