@@ -9,7 +9,7 @@ use clap::Args;
 use crate::config::args::{build_config, parse_scalar, LaunchArgs};
 use crate::config::file::{load_params_file, NodeId};
 use crate::config::params::ParamValue;
-use crate::config::{ConfigError, SimConfig};
+use crate::config::{ConfigError, JamMode, JamWindow, SimConfig};
 
 /// Why a command failed. Every variant names what was wrong and where.
 #[derive(Debug, thiserror::Error)]
@@ -204,6 +204,44 @@ pub fn check_range(option: &str, x: f64, lo: f64, hi: f64) -> Result<(), CliErro
     } else {
         Err(CliError::Usage(format!("{option} = {x}: must be in [{lo}, {hi}]")))
     }
+}
+
+/// Parse a jamming window `START:END[:MODE]` (seconds of scenario time,
+/// mode `denied` (default) or `degraded`).
+pub fn parse_jam(s: &str) -> Result<JamWindow, String> {
+    let parts: Vec<&str> = s.split(':').map(str::trim).collect();
+    if !(2..=3).contains(&parts.len()) {
+        return Err(format!("'{s}': expected START:END[:denied|degraded] in seconds"));
+    }
+    let num = |p: &str, what: &str| p.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("'{s}': {what} '{p}' is not a number"));
+    let start_s = num(parts[0], "start")?;
+    let end_s = num(parts[1], "end")?;
+    if !(start_s >= 0.0 && end_s > start_s) {
+        return Err(format!("'{s}': need 0 <= START < END"));
+    }
+    let mode = match parts.get(2).map(|m| m.to_ascii_lowercase()) {
+        None => JamMode::Denied,
+        Some(m) if m == "denied" => JamMode::Denied,
+        Some(m) if m == "degraded" => JamMode::Degraded,
+        Some(m) => return Err(format!("'{s}': mode '{m}' is not 'denied' or 'degraded'")),
+    };
+    Ok(JamWindow { start_s, end_s, mode })
+}
+
+/// The parameters a run command's own options force over every file and
+/// `-p`: `--scenario`, `--imu-rate`, `--gps-rate` (each only when given).
+pub fn run_overrides(scenario: Option<&str>, imu_rate_hz: Option<f64>, gps_rate_hz: Option<f64>) -> Vec<(&'static str, ParamValue)> {
+    let mut forced = Vec::new();
+    if let Some(s) = scenario {
+        forced.push(("scenario", text(s)));
+    }
+    if let Some(r) = imu_rate_hz {
+        forced.push(("imu_rate_hz", ParamValue::Double(r)));
+    }
+    if let Some(r) = gps_rate_hz {
+        forced.push(("gps_rate_hz", ParamValue::Double(r)));
+    }
+    forced
 }
 
 /// Map `f` over `items` on up to `threads` threads (0 = all cores), keeping

@@ -42,14 +42,12 @@ use std::time::Instant;
 use clap::Args;
 use nalgebra::{Matrix3, Vector3};
 
-use super::common::{check_range, par_map, text, CliError, CommonArgs};
+use super::common::{check_range, par_map, parse_jam, run_overrides, CliError, CommonArgs};
 use super::csvio::{self, Cell};
 use super::progress::{cancelled, Progress};
 use super::replay::States;
-use super::simulate::parse_jam;
 use super::table::{num, Table};
 use crate::analysis::chi2;
-use crate::config::params::ParamValue;
 use crate::config::{JamWindow, SimConfig};
 use crate::ins::align::heading_hint_from_truth;
 use crate::ins::mechanization::rotvec_from_quat;
@@ -121,16 +119,7 @@ impl McSetup {
         check_range("--duration", a.duration, 1.0, 7.0 * 86_400.0)?;
         check_range("--epoch", a.epoch, 1e-3, a.duration)?;
         check_range("--cov-period", a.cov_period, 0.0, 0.1)?;
-        let mut forced: Vec<(&str, ParamValue)> = Vec::new();
-        if let Some(s) = &a.scenario {
-            forced.push(("scenario", text(s)));
-        }
-        if let Some(r) = a.imu_rate {
-            forced.push(("imu_rate_hz", ParamValue::Double(r)));
-        }
-        if let Some(r) = a.gps_rate {
-            forced.push(("gps_rate_hz", ParamValue::Double(r)));
-        }
+        let forced = run_overrides(a.scenario.as_deref(), a.imu_rate, a.gps_rate);
         let base_seed = a.common.base_seed()?;
         let mut configs = Vec::with_capacity(a.runs);
         for i in 0..a.runs as u64 {

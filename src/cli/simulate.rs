@@ -31,12 +31,11 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use nalgebra::Vector3;
 
-use super::common::{check_range, text, CliError, CommonArgs};
+use super::common::{check_range, parse_jam, run_overrides, CliError, CommonArgs};
 use super::kfgins::{self, GnssLine, GpsEpoch, ImuLine, LineWriter, NavLine, Options};
 use super::progress::{cancelled, Progress};
 use super::table::{num, Table};
-use crate::config::params::ParamValue;
-use crate::config::{JamMode, JamWindow, SimConfig};
+use crate::config::{JamWindow, SimConfig};
 use crate::ins::mechanization::{ImuIncrement, RateHistory};
 use crate::ins::{FilterImuSpec, ImuSampleModel};
 use crate::sim::engine::{SimEvent, Simulator};
@@ -49,28 +48,6 @@ pub const INIT_POS_STD_M: [f64; 3] = [0.05, 0.05, 0.1];
 pub const INIT_VEL_STD_M_S: [f64; 3] = [0.02, 0.02, 0.02];
 /// Roll, pitch, yaw [deg].
 pub const INIT_ATT_STD_DEG: [f64; 3] = [0.05, 0.05, 0.2];
-
-/// Parse a jamming window `START:END[:MODE]` (seconds of scenario time,
-/// mode `denied` (default) or `degraded`).
-pub fn parse_jam(s: &str) -> Result<JamWindow, String> {
-    let parts: Vec<&str> = s.split(':').map(str::trim).collect();
-    if !(2..=3).contains(&parts.len()) {
-        return Err(format!("'{s}': expected START:END[:denied|degraded] in seconds"));
-    }
-    let num = |p: &str, what: &str| p.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("'{s}': {what} '{p}' is not a number"));
-    let start_s = num(parts[0], "start")?;
-    let end_s = num(parts[1], "end")?;
-    if !(start_s >= 0.0 && end_s > start_s) {
-        return Err(format!("'{s}': need 0 <= START < END"));
-    }
-    let mode = match parts.get(2).map(|m| m.to_ascii_lowercase()) {
-        None => JamMode::Denied,
-        Some(m) if m == "denied" => JamMode::Denied,
-        Some(m) if m == "degraded" => JamMode::Degraded,
-        Some(m) => return Err(format!("'{s}': mode '{m}' is not 'denied' or 'degraded'")),
-    };
-    Ok(JamWindow { start_s, end_s, mode })
-}
 
 /// Parse a 3-vector `x,y,z`.
 pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
@@ -139,16 +116,7 @@ impl SimulateSetup {
         if a.truth_every == 0 {
             return Err(CliError::Usage("--truth-every must be >= 1".into()));
         }
-        let mut forced: Vec<(&str, ParamValue)> = Vec::new();
-        if let Some(s) = &a.scenario {
-            forced.push(("scenario", text(s)));
-        }
-        if let Some(r) = a.imu_rate {
-            forced.push(("imu_rate_hz", ParamValue::Double(r)));
-        }
-        if let Some(r) = a.gps_rate {
-            forced.push(("gps_rate_hz", ParamValue::Double(r)));
-        }
+        let forced = run_overrides(a.scenario.as_deref(), a.imu_rate, a.gps_rate);
         let mut cfg = a.common.config(&[], &forced)?;
         cfg.jam_windows.extend(a.jam.iter().copied());
         crate::sim::engine::validate(&cfg)?;
@@ -397,6 +365,7 @@ pub fn run(args: &SimulateArgs) -> Result<SimulateReport, CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::JamMode;
 
     #[test]
     fn parses_jam_windows_and_vectors() {
