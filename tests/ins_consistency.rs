@@ -19,10 +19,10 @@
 //! independent, so `M * avg ~ chi2(M k)` and the two-sided 95 % band of the
 //! average is `chi2.ppf([0.025, 0.975], M k) / M` (Bar-Shalom, Li and
 //! Kirubarajan 2001, sec. 5.4.2). With M = 30, k = 3: M k = 90 dof, band
-//! [2.19, 3.94]. The quantiles use the Wilson-Hilferty approximation
-//! `k (1 - 2/(9k) + z sqrt(2/(9k)))^3` (error < 0.1 % of the quantile at 90
-//! dof), `z` the normal quantile (Acklam's approximation). For the NIS, M is
-//! the number of runs that fused at that epoch.
+//! [2.19, 3.94]. The quantiles are the crate's exact ones
+//! ([`ins_gps_sim::analysis::chi2::average_band`]: bisection on the
+//! regularised incomplete gamma function, as `montecarlo` prints them). For
+//! the NIS, M is the number of runs that fused at that epoch.
 //!
 //! Epochs are evaluated once per second, right after the GPS epoch, starting
 //! 10 s after start (a first transient while the heading converges is not
@@ -38,6 +38,7 @@
 mod common;
 
 use common::*;
+use ins_gps_sim::analysis::chi2;
 use ins_gps_sim::config::{GpsConfig, JamMode, JamWindow, SimConfig, TriadErrors};
 use ins_gps_sim::ins::{Ins, InsConfig, StateSet};
 use ins_gps_sim::rng::{self, streams};
@@ -145,10 +146,7 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
 /// Fraction of epochs whose average lies in the 95 % band, per quantity
 /// (pos, vel, att NEES; position NIS), with a printed summary.
 fn in_band_fractions(acc: &Epochs, label: &str) -> [f64; 4] {
-    let band = |m: usize| {
-        let dof = (3 * m) as f64;
-        (chi2_quantile(0.025, dof) / m as f64, chi2_quantile(0.975, dof) / m as f64)
-    };
+    let band = |m: usize| chi2::average_band(m, 3, 0.95).expect("m >= 1 run");
     let mut inside = [0usize; 4];
     let mut total = [0usize; 4];
     for e in 0..acc.n.len() {
@@ -209,10 +207,10 @@ fn in_band_fractions(acc: &Epochs, label: &str) -> [f64; 4] {
 fn chi2_quantiles_are_accurate() {
     // Reference values (scipy.stats.chi2.ppf): 90 dof 65.6466 / 118.1359, 45 dof 28.3662 / 65.4102.
     for &(p, k, q) in &[(0.025, 90.0, 65.6466), (0.975, 90.0, 118.1359), (0.025, 45.0, 28.3662), (0.975, 45.0, 65.4102)] {
-        let got = chi2_quantile(p, k);
-        assert!((got - q).abs() < 1e-3 * q, "chi2({p}, {k}) = {got}, expected {q}");
+        let got = chi2::quantile(p, k);
+        assert!((got - q).abs() < 1e-4, "chi2({p}, {k}) = {got}, expected {q}");
     }
-    assert!((normal_quantile(0.975) - 1.959964).abs() < 1e-6);
+    assert!((chi2::normal_quantile(0.975) - 1.959964).abs() < 1e-6);
 }
 
 fn check(case: Case, duration_s: f64) {

@@ -51,6 +51,7 @@ mod common;
 
 use common::*;
 use ins_gps_sim::config::{SimConfig, presets};
+use ins_gps_sim::analysis::chi2::quantile as chi2_ppf;
 use ins_gps_sim::earth;
 use ins_gps_sim::ins::{InitState, Ins, InsConfig, NavState};
 use ins_gps_sim::sim::engine::{SimEvent, Simulator};
@@ -141,32 +142,6 @@ fn run(grade: &Grade, seed: u64) -> Outcome {
     Outcome { err_ne: Vector3::new(e.x, e.y, 0.0), pred_ne: Vector3::new(pn, pe, 0.0), sigma_ne: Vector3::new(sn, se, 0.0) }
 }
 
-/// Exact chi-square CDF for an even number of degrees of freedom k = 2m:
-/// `1 - exp(-x/2) sum_{j<m} (x/2)^j / j!`.
-fn chi2_cdf_even(x: f64, k: usize) -> f64 {
-    let h = x / 2.0;
-    let mut term = 1.0;
-    let mut sum = 1.0;
-    for j in 1..k / 2 {
-        term *= h / j as f64;
-        sum += term;
-    }
-    1.0 - (-h).exp() * sum
-}
-
-fn chi2_quantile_even(p: f64, k: usize) -> f64 {
-    let (mut lo, mut hi) = (0.0, 10.0 * k as f64 + 100.0);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if chi2_cdf_even(mid, k) < p {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
 #[test]
 fn free_inertial_drift_matches_schuler_closed_form() {
     let mut mean_err = Vec::new();
@@ -178,7 +153,7 @@ fn free_inertial_drift_matches_schuler_closed_form() {
         let m_sig = mean(&|o| o.sigma_ne.norm());
         let chi2: f64 = outs.iter().map(|o| ((o.err_ne - o.pred_ne).component_div(&o.sigma_ne.map(|s| s.max(1e-12)))).xy().norm_squared()).sum();
         let dof = 2 * outs.len();
-        let (lo, hi) = (chi2_quantile_even(0.001, dof), chi2_quantile_even(0.999, dof));
+        let (lo, hi) = (chi2_ppf(0.001, dof as f64), chi2_ppf(0.999, dof as f64));
         println!(
             "{:10}: horizontal error after {T_S} s: mean {m_err:10.2} m, predicted {m_pred:10.2} m (noise sigma {m_sig:.2} m); sum r^2 = {chi2:.1} (chi2({dof}) 99.8 % [{lo:.1}, {hi:.1}])",
             grade.name
@@ -197,6 +172,6 @@ fn free_inertial_drift_matches_schuler_closed_form() {
 #[test]
 fn exact_chi2_quantiles() {
     // scipy.stats.chi2.ppf(0.001, 16) = 3.9416, ppf(0.999, 16) = 39.2524
-    assert!((chi2_quantile_even(0.001, 16) - 3.9416).abs() < 1e-3);
-    assert!((chi2_quantile_even(0.999, 16) - 39.2524).abs() < 1e-3);
+    assert!((chi2_ppf(0.001, 16.0) - 3.9416).abs() < 1e-3);
+    assert!((chi2_ppf(0.999, 16.0) - 39.2524).abs() < 1e-3);
 }
