@@ -11,11 +11,11 @@
 //! it is meant to describe, including the Earth-rate, transport-rate and
 //! gravity-gradient terms.
 
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
 
 use ins_gps_sim::earth::Geodetic;
 use ins_gps_sim::ins::config::{FilterImuSpec, ImuSampleModel};
-use ins_gps_sim::ins::eskf::{ProcessModel, SystemBlocks, system_matrix};
+use ins_gps_sim::ins::eskf::{ProcessModel, system_matrix};
 use ins_gps_sim::ins::mechanization::{ImuIncrement, MechHistory, NavState, quat_from_rotvec, rotvec_from_quat, strapdown_step};
 use ins_gps_sim::ins::state::{ATT, BA, BG, ImuErrors, P, SA, SG, V};
 
@@ -72,24 +72,6 @@ fn step(s: &Full, w_meas: &Vector3<f64>, f_meas: &Vector3<f64>, dt: f64) -> Full
     Full { nav, err: s.err }
 }
 
-fn dense(s: &SystemBlocks) -> SMatrix<f64, N, N> {
-    let mut f = SMatrix::<f64, N, N>::zeros();
-    let mut put = |r: usize, c: usize, m: &Matrix3<f64>| f.fixed_view_mut::<3, 3>(r, c).copy_from(m);
-    put(P, P, &s.pp);
-    put(P, V, &(Matrix3::identity() * s.pv));
-    put(V, P, &s.vp);
-    put(V, V, &s.vv);
-    put(V, ATT, &s.vatt);
-    put(V, BA, &s.vba);
-    put(V, SA, &s.vsa);
-    put(ATT, P, &s.attp);
-    put(ATT, V, &s.attv);
-    put(ATT, ATT, &s.attatt);
-    put(ATT, BG, &s.attbg);
-    put(ATT, SG, &s.attsg);
-    f
-}
-
 #[test]
 fn numerical_transition_matches_f() {
     // GIVEN a fast climbing, turning vehicle at 60 deg latitude with IMU errors
@@ -129,7 +111,7 @@ fn numerical_transition_matches_f() {
     let (_, terms) = strapdown_step(&est.nav, &MechHistory::default(), &inc, 2_000_000);
     let mut spec = FilterImuSpec::zero();
     spec.gyro_bias_tau_s = [0.0; 3];
-    let fm = dense(&system_matrix(&est.nav.v_ned, &terms, &ProcessModel::new(&spec), &est.err));
+    let fm = system_matrix(&est.nav.v_ned, &terms, &ProcessModel::new(&spec), &est.err).to_dense::<N>();
     let phi2 = SMatrix::<f64, N, N>::identity() + fm * dt + fm * fm * (dt * dt / 2.0);
     // THEN entry-wise agreement. Scale each entry by the perturbation sizes so
     // the comparison is in "units of eps": |dPhi_ij| eps_j / eps_i.

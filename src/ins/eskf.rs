@@ -116,6 +116,33 @@ impl SystemBlocks {
         Self { pp: z, pv: 0.0, vp: z, vv: z, vatt: z, vba: z, vsa: z, attp: z, attv: z, attatt: z, attbg: z, attsg: z, diag: [Vector3::zeros(); 4] }
     }
 
+    /// The full `N x N` matrix (15 or 21 states) of these blocks, for checks
+    /// and tests against dense products; the filter itself never builds it.
+    pub fn to_dense<const N: usize>(&self) -> SMatrix<f64, N, N> {
+        let mut f = SMatrix::<f64, N, N>::zeros();
+        let mut put = |r: usize, c: usize, m: &Matrix3<f64>| f.fixed_view_mut::<3, 3>(r, c).copy_from(m);
+        put(P, P, &self.pp);
+        put(P, V, &(Matrix3::identity() * self.pv));
+        put(V, P, &self.vp);
+        put(V, V, &self.vv);
+        put(V, ATT, &self.vatt);
+        put(V, BA, &self.vba);
+        put(ATT, P, &self.attp);
+        put(ATT, V, &self.attv);
+        put(ATT, ATT, &self.attatt);
+        put(ATT, BG, &self.attbg);
+        if N > SA {
+            put(V, SA, &self.vsa);
+            put(ATT, SG, &self.attsg);
+        }
+        for (k, b) in [BG, BA, SG, SA].iter().enumerate() {
+            if b + 3 <= N {
+                put(*b, *b, &Matrix3::from_diagonal(&self.diag[k]));
+            }
+        }
+        f
+    }
+
     /// `self *= s` (e.g. `F` to `F dt`).
     #[inline]
     pub fn scale(&mut self, s: f64) {
@@ -520,31 +547,6 @@ mod tests {
         }
     }
 
-    fn dense<const N: usize>(s: &SystemBlocks) -> SMatrix<f64, N, N> {
-        let mut f = SMatrix::<f64, N, N>::zeros();
-        let mut put = |r: usize, c: usize, m: &Matrix3<f64>| f.fixed_view_mut::<3, 3>(r, c).copy_from(m);
-        put(P, P, &s.pp);
-        put(P, V, &(Matrix3::identity() * s.pv));
-        put(V, P, &s.vp);
-        put(V, V, &s.vv);
-        put(V, ATT, &s.vatt);
-        put(V, BA, &s.vba);
-        put(ATT, P, &s.attp);
-        put(ATT, V, &s.attv);
-        put(ATT, ATT, &s.attatt);
-        put(ATT, BG, &s.attbg);
-        if N > SA {
-            put(V, SA, &s.vsa);
-            put(ATT, SG, &s.attsg);
-        }
-        for (k, b) in [BG, BA, SG, SA].iter().enumerate() {
-            if b + 3 <= N {
-                put(*b, *b, &Matrix3::from_diagonal(&s.diag[k]));
-            }
-        }
-        f
-    }
-
     fn random_spd<const N: usize>(seed: u64) -> SMatrix<f64, N, N> {
         use rand::Rng;
         let mut rng = crate::rng::stream(seed, 99);
@@ -569,7 +571,7 @@ mod tests {
         let p0 = random_spd::<N>(3);
         let mut p = p0;
         propagate_covariance(&mut p, &s, &q);
-        let phi = SMatrix::<f64, N, N>::identity() + dense::<N>(&s);
+        let phi = SMatrix::<f64, N, N>::identity() + s.to_dense::<N>();
         let mut expect = phi * p0 * phi.transpose();
         expect.fixed_view_mut::<3, 3>(V, V).add_assign(&q.vv);
         expect.fixed_view_mut::<3, 3>(ATT, ATT).add_assign(&q.attatt);
