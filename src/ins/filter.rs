@@ -160,9 +160,7 @@ impl<const N: usize> Engine<N> {
         self.hist.reset();
         self.prev2 = None;
         self.aligner.reset();
-        self.acc_s = SystemBlocks::zero();
-        self.acc_q = ProcessNoise::zero();
-        self.acc_dt = 0.0;
+        self.clear_accumulated();
         self.err = ImuErrors::default();
         self.p = Covariance::<N>::zeros();
         self.timers = AidingTimers::default();
@@ -305,9 +303,7 @@ impl<const N: usize> Engine<N> {
         if self.acc_dt > 0.0 {
             let rep = eskf::propagate_covariance(&mut self.p, &self.acc_s, &self.acc_q);
             self.count_repair(rep);
-            self.acc_s = SystemBlocks::zero();
-            self.acc_q = ProcessNoise::zero();
-            self.acc_dt = 0.0;
+            self.clear_accumulated();
         }
     }
 
@@ -556,6 +552,22 @@ impl<const N: usize> Engine<N> {
 
     /// Bookkeeping common to both initialisations: a re-initialisation is a
     /// state discontinuity and counts as a reset (PX4 `reset_counter`).
+    /// Forget the transition and noise accumulated since the last covariance
+    /// propagation (decimated propagation, `cov_predict_period_s`).
+    fn clear_accumulated(&mut self) {
+        self.acc_s = SystemBlocks::zero();
+        self.acc_q = ProcessNoise::zero();
+        self.acc_dt = 0.0;
+    }
+
+    /// Start (or restart) the filter from the initial covariance `p`.
+    fn start_with_covariance(&mut self, mut p: Covariance<N>) {
+        eskf::condition(&mut p);
+        self.p = p;
+        self.clear_accumulated();
+        self.mark_initialised();
+    }
+
     fn mark_initialised(&mut self) {
         if self.ever_initialised {
             self.reset_counter = self.reset_counter.wrapping_add(1);
@@ -583,12 +595,7 @@ impl<const N: usize> Engine<N> {
             }
         }
         self.init_imu_error_covariance(&mut p, init.nav.t_ns);
-        eskf::condition(&mut p);
-        self.p = p;
-        self.acc_s = SystemBlocks::zero();
-        self.acc_q = ProcessNoise::zero();
-        self.acc_dt = 0.0;
-        self.mark_initialised();
+        self.start_with_covariance(p);
         self.cov_fault = false;
         self.timers = AidingTimers { last_hpos_fused_ns: Some(init.nav.t_ns), ..Default::default() };
         Ok(())
@@ -684,12 +691,7 @@ impl<const N: usize> Engine<N> {
         for i in 0..3 {
             p[(V + i, V + i)] = v_var[i];
         }
-        eskf::condition(&mut p);
-        self.p = p;
-        self.acc_s = SystemBlocks::zero();
-        self.acc_q = ProcessNoise::zero();
-        self.acc_dt = 0.0;
-        self.mark_initialised();
+        self.start_with_covariance(p);
         self.heading_hint = None;
         self.timers.last_hpos_fused_ns = Some(fix.t_ns);
         self.timers.last_usable_ns = Some(fix.t_ns);
