@@ -41,7 +41,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::common::{check_range, dbl, mean_sd, par_map, text, CliError, CommonArgs};
 use super::csvio::{self, Cell};
-use super::progress::{cancelled, Progress};
+use super::progress::{cancelled, CancelPoll, Progress};
 use super::table::{num, sig, Table};
 use super::theory::{self, HorizontalPrediction, NedErrors};
 use crate::config::params::ParamValue;
@@ -180,12 +180,9 @@ pub fn run_3d(cfg: &SimConfig, duration_s: f64, record_dt_s: f64, vertical: Vert
     let mut rec = Recorder { record_ns: s_to_ns(record_dt_s).max(1), next_k: 1 };
     let mut run = DriftRun { seed: cfg.seed, t_s: vec![0.0], horizontal_m: vec![0.0], vertical_m: vec![0.0], predicted: vec![theory::horizontal(&errs, &origin, 0.0)] };
     let end_ns = s_to_ns(duration_s);
-    let mut steps = 0u64;
+    let mut poll = CancelPoll::default();
     while sim.peek_next_time() <= end_ns {
-        steps += 1;
-        if steps % 8192 == 0 && cancelled() {
-            return Err(CliError::Interrupted);
-        }
+        poll.check()?;
         let Ok(SimEvent::Imu { truth, sample }) = sim.step() else { continue };
         let dt = ns_to_s(sample.t_ns - prev.t_ns);
         if dt <= 0.0 {
@@ -231,12 +228,9 @@ pub fn run_1d(cfg: &SimConfig, duration_s: f64, record_dt_s: f64) -> Result<Drif
     let mut rec = Recorder { record_ns: s_to_ns(record_dt_s).max(1), next_k: 1 };
     let mut run = DriftRun { seed: cfg.seed, t_s: vec![0.0], horizontal_m: vec![0.0], vertical_m: vec![0.0], predicted: vec![pred(0.0)] };
     let end_ns = s_to_ns(duration_s);
-    let mut steps = 0u64;
+    let mut poll = CancelPoll::default();
     while sim.peek_next_time() <= end_ns {
-        steps += 1;
-        if steps % 8192 == 0 && cancelled() {
-            return Err(CliError::Interrupted);
-        }
+        poll.check()?;
         let Ok(SimEvent::Imu { truth, sample }) = sim.step() else { continue };
         let dt = ns_to_s(sample.t_ns - prev_t);
         prev_t = sample.t_ns;

@@ -46,7 +46,7 @@ use nalgebra::Vector3;
 
 use super::common::{check_range, dbl, par_map, text, CliError, CommonArgs};
 use super::csvio::{self, Cell};
-use super::progress::{cancelled, Progress};
+use super::progress::{CancelPoll, Progress};
 use super::table::{num, Table};
 use super::theory;
 use crate::config::params::ParamValue;
@@ -267,12 +267,9 @@ pub fn run_case(base: &SimConfig, inj: &Injection, case: Case, gps_denied: bool,
     let (mut bd_t, mut bd) = (Vec::new(), Vec::new());
     let mut w_v = None;
     let mut heading_set = false;
-    let mut steps = 0u64;
+    let mut poll = CancelPoll::default();
     while sim.peek_next_time() <= end_ns {
-        steps += 1;
-        if steps % 8192 == 0 && cancelled() {
-            return Err(CliError::Interrupted);
-        }
+        poll.check()?;
         if !switched && sim.peek_next_time() >= inject_ns {
             sim.set_config(injected.clone())?;
             switched = true;

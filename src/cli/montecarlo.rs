@@ -44,7 +44,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::common::{check_range, par_map, parse_jam, run_overrides, CliError, CommonArgs};
 use super::csvio::{self, Cell};
-use super::progress::{cancelled, Progress};
+use super::progress::{CancelPoll, Progress};
 use super::replay::States;
 use super::table::{num, Table};
 use crate::analysis::chi2;
@@ -224,13 +224,10 @@ pub fn run_one(setup: &McSetup, index: usize, progress: Option<&Progress>) -> Re
     let epoch_ns = s_to_ns(setup.epoch_s).max(1);
     let mut next_epoch = 0usize;
     let mut heading_set = false;
-    let mut steps = 0u64;
+    let mut poll = CancelPoll::default();
     let mut last_second = 0u64;
     while sim.peek_next_time() <= end_ns {
-        steps += 1;
-        if steps % 8192 == 0 && cancelled() {
-            return Err(CliError::Interrupted);
-        }
+        poll.check()?;
         match sim.step() {
             Ok(SimEvent::Imu { truth, sample }) => {
                 if !heading_set {

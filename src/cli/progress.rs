@@ -37,6 +37,25 @@ pub fn cancelled() -> bool {
     CANCEL.load(Ordering::Relaxed)
 }
 
+/// Polls [`cancelled`] once every 8192 calls, for per-sample loops.
+#[derive(Debug, Default)]
+pub struct CancelPoll {
+    calls: u64,
+}
+
+impl CancelPoll {
+    /// `Err(Interrupted)` when Ctrl-C was pressed (seen at the next 8192th call).
+    #[inline]
+    pub fn check(&mut self) -> Result<(), super::common::CliError> {
+        self.calls += 1;
+        if self.calls % 8192 == 0 && cancelled() {
+            Err(super::common::CliError::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
+}
+
 /// Request cancellation (tests, embedding programs).
 pub fn request_cancel() {
     CANCEL.store(true, Ordering::SeqCst);
