@@ -3,8 +3,8 @@
 //! GIVEN M = 30 seeds of the `drone_flight` scenario through the simulator
 //! (Gazebo-SDF noisy tactical-grade IMU with turn-on and Gauss-Markov biases
 //! at 250 Hz, white-noise GPS at PX4 SITL's levels at 10 Hz; variants: the
-//! x500 default IMU, 21 states with scale-factor errors, decimated covariance
-//! propagation), each with a filter that assumes the simulated
+//! x500 default IMU (also with the denial), 21 states with scale-factor
+//! errors, decimated covariance propagation), each with a filter that assumes the simulated
 //! IMU (`InsConfig::for_sim`) and a heading hint = truth + N(0, 2 deg)
 //! WHEN the filter runs for 600 s (the 360 s script and 240 s of loiter),
 //! with and without a 60 s GPS denial (120-180 s)
@@ -69,10 +69,13 @@ enum Case {
     CovDecimated,
     /// The node's default IMU: the x500 SDF block of seed 000 (`presets::X500_IMU`).
     X500,
+    /// The x500 IMU with the 60 s GPS denial.
+    X500Jammed,
 }
 
 fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
-    let mut imu = if case == Case::X500 { SimConfig::default().imu } else { tactical_imu(250.0) };
+    let x500 = matches!(case, Case::X500 | Case::X500Jammed);
+    let mut imu = if x500 { SimConfig::default().imu } else { tactical_imu(250.0) };
     if case == Case::ScaleFactors21 {
         let mut r = rng::stream(seed, 200);
         let mut d = || -> f64 {
@@ -89,7 +92,7 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
         gps_rate_hz: 10.0,
         imu,
         gps: GpsConfig::default(),
-        jam_windows: if case == Case::Jammed { vec![JamWindow { start_s: 120.0, end_s: 180.0, mode: JamMode::Denied }] } else { vec![] },
+        jam_windows: if matches!(case, Case::Jammed | Case::X500Jammed) { vec![JamWindow { start_s: 120.0, end_s: 180.0, mode: JamMode::Denied }] } else { vec![] },
         ..SimConfig::default()
     };
     let mut sim = Simulator::new(sim_cfg.clone()).expect("valid simulator config");
@@ -224,6 +227,7 @@ fn check(case: Case, duration_s: f64) {
         Case::ScaleFactors21 => "21 states, scale-factor errors",
         Case::CovDecimated => "covariance every 20 ms",
         Case::X500 => "x500 SDF IMU (node default)",
+        Case::X500Jammed => "x500 SDF IMU with 60 s denial",
     };
     let f = in_band_fractions(&acc, label);
     let names = ["position NEES", "velocity NEES", "attitude NEES", "GPS position NIS"];
@@ -260,4 +264,11 @@ fn consistent_with_decimated_covariance_propagation() {
 #[test]
 fn consistent_with_the_default_x500_imu() {
     check(Case::X500, DURATION_S);
+}
+
+/// The node's default IMU through the 60 s denial (the filter must be neither
+/// optimistic nor conservative while dead reckoning on it).
+#[test]
+fn consistent_with_the_default_x500_imu_and_60s_denial() {
+    check(Case::X500Jammed, DURATION_S);
 }
