@@ -500,8 +500,6 @@ pub fn run(args: &AllanArgs) -> Result<(AllanReport, Vec<PathBuf>), CliError> {
     }
     let dir = common.out_dir("allan")?;
     let files = write_outputs(&report, &dir, common.no_plot)?;
-    for f in &files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&files);
     Ok((report, files))
 }

@@ -187,6 +187,13 @@ pub fn warn(line: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
+/// Say `wrote <path>` for each file written (stdout, pipe-safe like [`say`]).
+pub fn say_wrote(files: &[PathBuf]) {
+    for f in files {
+        say(&format!("wrote {}", f.display()));
+    }
+}
+
 /// A double parameter value.
 pub fn dbl(x: f64) -> ParamValue {
     ParamValue::Double(x)

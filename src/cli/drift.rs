@@ -599,9 +599,7 @@ pub fn run(args: &DriftArgs) -> Result<(DriftReport, Vec<PathBuf>), CliError> {
     super::common::say(&table(&report).render());
     let dir = args.common.out_dir("drift")?;
     let files = write_outputs(&report, &dir, args.common.no_plot)?;
-    for f in &files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&files);
     if report.interrupted {
         super::common::say("interrupted: the table and files cover the runs that finished");
         return Err(CliError::Interrupted);

@@ -593,8 +593,6 @@ pub fn run(args: &InjectArgs) -> Result<(InjectReport, Vec<PathBuf>), CliError> 
     }
     let dir = args.common.out_dir("inject")?;
     let files = write_outputs(&rep, &dir, args.common.no_plot)?;
-    for f in &files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&files);
     Ok((rep, files))
 }

@@ -745,9 +745,7 @@ pub fn run(args: &MonteCarloArgs) -> Result<(McReport, Vec<PathBuf>), CliError> 
     }
     let dir = args.common.out_dir("montecarlo")?;
     let files = write_outputs(&rep, &dir, args.common.no_plot)?;
-    for f in &files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&files);
     if rep.interrupted {
         return Err(CliError::Interrupted);
     }

@@ -640,9 +640,7 @@ pub fn run(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
     let dir = args.common.out_dir("replay")?;
     let more = write_outputs(&rep, &dir, args.common.no_plot)?;
     rep.files.extend(more);
-    for f in &rep.files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&rep.files);
     Ok(rep)
 }
 

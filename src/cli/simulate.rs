@@ -355,9 +355,7 @@ pub fn run(args: &SimulateArgs) -> Result<SimulateReport, CliError> {
     }
     t.note("precision: time 1 ns, increments 17 significant digits, lat/lon 1e-12 deg, h 1e-8 m, velocity 1e-9 m/s, angles 1e-10 deg");
     super::common::say(&t.render());
-    for f in &rep.files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&rep.files);
     super::common::say(&format!("replay with: ins_gps_sim replay {}", dir.join(OPTIONS_FILE).display()));
     Ok(rep)
 }
