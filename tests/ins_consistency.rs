@@ -3,8 +3,8 @@
 //! GIVEN M = 30 seeds of the `drone_flight` scenario through the simulator
 //! (Gazebo-SDF noisy tactical-grade IMU with turn-on and Gauss-Markov biases
 //! at 250 Hz, white-noise GPS at PX4 SITL's levels at 10 Hz; variants: the
-//! x500 default IMU, 21 states with scale-factor errors, decimated covariance
-//! propagation), each with a filter that assumes the simulated
+//! x500 default IMU (also with the denial), 21 states with scale-factor
+//! errors, decimated covariance propagation), each with a filter that assumes the simulated
 //! IMU (`InsConfig::for_sim`) and a heading hint = truth + N(0, 2 deg)
 //! WHEN the filter runs for 600 s (the 360 s script and 240 s of loiter),
 //! with and without a 60 s GPS denial (120-180 s)
@@ -19,10 +19,10 @@
 //! independent, so `M * avg ~ chi2(M k)` and the two-sided 95 % band of the
 //! average is `chi2.ppf([0.025, 0.975], M k) / M` (Bar-Shalom, Li and
 //! Kirubarajan 2001, sec. 5.4.2). With M = 30, k = 3: M k = 90 dof, band
-//! [2.19, 3.94]. The quantiles use the Wilson-Hilferty approximation
-//! `k (1 - 2/(9k) + z sqrt(2/(9k)))^3` (error < 0.1 % of the quantile at 90
-//! dof), `z` the normal quantile (Acklam's approximation). For the NIS, M is
-//! the number of runs that fused at that epoch.
+//! [2.19, 3.94]. The quantiles are the crate's exact ones
+//! ([`ins_gps_sim::analysis::chi2::average_band`]: bisection on the
+//! regularised incomplete gamma function, as `montecarlo` prints them). For
+//! the NIS, M is the number of runs that fused at that epoch.
 //!
 //! Epochs are evaluated once per second, right after the GPS epoch, starting
 //! 10 s after start (a first transient while the heading converges is not
@@ -38,6 +38,7 @@
 mod common;
 
 use common::*;
+use ins_gps_sim::analysis::chi2;
 use ins_gps_sim::config::{GpsConfig, JamMode, JamWindow, SimConfig, TriadErrors};
 use ins_gps_sim::ins::{Ins, InsConfig, StateSet};
 use ins_gps_sim::rng::{self, streams};
@@ -68,10 +69,13 @@ enum Case {
     CovDecimated,
     /// The node's default IMU: the x500 SDF block of seed 000 (`presets::X500_IMU`).
     X500,
+    /// The x500 IMU with the 60 s GPS denial.
+    X500Jammed,
 }
 
 fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
-    let mut imu = if case == Case::X500 { SimConfig::default().imu } else { tactical_imu(250.0) };
+    let x500 = matches!(case, Case::X500 | Case::X500Jammed);
+    let mut imu = if x500 { SimConfig::default().imu } else { tactical_imu(250.0) };
     if case == Case::ScaleFactors21 {
         let mut r = rng::stream(seed, 200);
         let mut d = || -> f64 {
@@ -88,7 +92,7 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
         gps_rate_hz: 10.0,
         imu,
         gps: GpsConfig::default(),
-        jam_windows: if case == Case::Jammed { vec![JamWindow { start_s: 120.0, end_s: 180.0, mode: JamMode::Denied }] } else { vec![] },
+        jam_windows: if matches!(case, Case::Jammed | Case::X500Jammed) { vec![JamWindow { start_s: 120.0, end_s: 180.0, mode: JamMode::Denied }] } else { vec![] },
         ..SimConfig::default()
     };
     let mut sim = Simulator::new(sim_cfg.clone()).expect("valid simulator config");
@@ -145,10 +149,7 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
 /// Fraction of epochs whose average lies in the 95 % band, per quantity
 /// (pos, vel, att NEES; position NIS), with a printed summary.
 fn in_band_fractions(acc: &Epochs, label: &str) -> [f64; 4] {
-    let band = |m: usize| {
-        let dof = (3 * m) as f64;
-        (chi2_quantile(0.025, dof) / m as f64, chi2_quantile(0.975, dof) / m as f64)
-    };
+    let band = |m: usize| chi2::average_band(m, 3, 0.95).expect("m >= 1 run");
     let mut inside = [0usize; 4];
     let mut total = [0usize; 4];
     for e in 0..acc.n.len() {
@@ -209,10 +210,10 @@ fn in_band_fractions(acc: &Epochs, label: &str) -> [f64; 4] {
 fn chi2_quantiles_are_accurate() {
     // Reference values (scipy.stats.chi2.ppf): 90 dof 65.6466 / 118.1359, 45 dof 28.3662 / 65.4102.
     for &(p, k, q) in &[(0.025, 90.0, 65.6466), (0.975, 90.0, 118.1359), (0.025, 45.0, 28.3662), (0.975, 45.0, 65.4102)] {
-        let got = chi2_quantile(p, k);
-        assert!((got - q).abs() < 1e-3 * q, "chi2({p}, {k}) = {got}, expected {q}");
+        let got = chi2::quantile(p, k);
+        assert!((got - q).abs() < 1e-4, "chi2({p}, {k}) = {got}, expected {q}");
     }
-    assert!((normal_quantile(0.975) - 1.959964).abs() < 1e-6);
+    assert!((chi2::normal_quantile(0.975) - 1.959964).abs() < 1e-6);
 }
 
 fn check(case: Case, duration_s: f64) {
@@ -226,6 +227,7 @@ fn check(case: Case, duration_s: f64) {
         Case::ScaleFactors21 => "21 states, scale-factor errors",
         Case::CovDecimated => "covariance every 20 ms",
         Case::X500 => "x500 SDF IMU (node default)",
+        Case::X500Jammed => "x500 SDF IMU with 60 s denial",
     };
     let f = in_band_fractions(&acc, label);
     let names = ["position NEES", "velocity NEES", "attitude NEES", "GPS position NIS"];
@@ -262,4 +264,11 @@ fn consistent_with_decimated_covariance_propagation() {
 #[test]
 fn consistent_with_the_default_x500_imu() {
     check(Case::X500, DURATION_S);
+}
+
+/// The node's default IMU through the 60 s denial (the filter must be neither
+/// optimistic nor conservative while dead reckoning on it).
+#[test]
+fn consistent_with_the_default_x500_imu_and_60s_denial() {
+    check(Case::X500Jammed, DURATION_S);
 }

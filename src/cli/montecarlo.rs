@@ -42,14 +42,12 @@ use std::time::Instant;
 use clap::Args;
 use nalgebra::{Matrix3, Vector3};
 
-use super::common::{check_range, par_map, text, CliError, CommonArgs};
+use super::common::{check_range, par_map, parse_jam, run_overrides, CliError, CommonArgs};
 use super::csvio::{self, Cell};
-use super::progress::{cancelled, Progress};
+use super::progress::{CancelPoll, Progress};
 use super::replay::States;
-use super::simulate::parse_jam;
 use super::table::{num, Table};
 use crate::analysis::chi2;
-use crate::config::params::ParamValue;
 use crate::config::{JamWindow, SimConfig};
 use crate::ins::align::heading_hint_from_truth;
 use crate::ins::mechanization::rotvec_from_quat;
@@ -121,16 +119,7 @@ impl McSetup {
         check_range("--duration", a.duration, 1.0, 7.0 * 86_400.0)?;
         check_range("--epoch", a.epoch, 1e-3, a.duration)?;
         check_range("--cov-period", a.cov_period, 0.0, 0.1)?;
-        let mut forced: Vec<(&str, ParamValue)> = Vec::new();
-        if let Some(s) = &a.scenario {
-            forced.push(("scenario", text(s)));
-        }
-        if let Some(r) = a.imu_rate {
-            forced.push(("imu_rate_hz", ParamValue::Double(r)));
-        }
-        if let Some(r) = a.gps_rate {
-            forced.push(("gps_rate_hz", ParamValue::Double(r)));
-        }
+        let forced = run_overrides(a.scenario.as_deref(), a.imu_rate, a.gps_rate);
         let base_seed = a.common.base_seed()?;
         let mut configs = Vec::with_capacity(a.runs);
         for i in 0..a.runs as u64 {
@@ -235,13 +224,10 @@ pub fn run_one(setup: &McSetup, index: usize, progress: Option<&Progress>) -> Re
     let epoch_ns = s_to_ns(setup.epoch_s).max(1);
     let mut next_epoch = 0usize;
     let mut heading_set = false;
-    let mut steps = 0u64;
+    let mut poll = CancelPoll::default();
     let mut last_second = 0u64;
     while sim.peek_next_time() <= end_ns {
-        steps += 1;
-        if steps % 8192 == 0 && cancelled() {
-            return Err(CliError::Interrupted);
-        }
+        poll.check()?;
         match sim.step() {
             Ok(SimEvent::Imu { truth, sample }) => {
                 if !heading_set {
@@ -759,9 +745,7 @@ pub fn run(args: &MonteCarloArgs) -> Result<(McReport, Vec<PathBuf>), CliError> 
     }
     let dir = args.common.out_dir("montecarlo")?;
     let files = write_outputs(&rep, &dir, args.common.no_plot)?;
-    for f in &files {
-        super::common::say(&format!("wrote {}", f.display()));
-    }
+    super::common::say_wrote(&files);
     if rep.interrupted {
         return Err(CliError::Interrupted);
     }
