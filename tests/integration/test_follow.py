@@ -8,8 +8,8 @@ and a geodetic origin that is not the default (so a node ignoring
 
 - (a) odometry only, wall time, perfect IMU: imu/data equals the closed-form
   specific force and angular rate of an ideal IMU on the WGS-84 Earth;
-  GPS and INS against the truth; diagnostics OK while truth arrives, ERROR
-  before it does.
+  truth/odometry and GPS against the truth; diagnostics OK while truth
+  arrives, ERROR before it does.
 - (b) odometry + noiseless Gazebo-style IMU: imu/data equals the same closed
   form, now to rounding (the IMU truth is used as it is, Earth terms added).
 - (c) /clock at twice real time, use_sim_time:=true, x500 noise: stamps and
@@ -19,6 +19,11 @@ and a geodetic origin that is not the default (so a node ignoring
   raises WARN on /diagnostics with the right counter; nothing non-finite and
   nothing from bad data is ever published (every IMU sample of the whole run
   still equals the closed form).
+
+The played vehicle rests for Circle.T0 = 4 s first (the INS levels on a
+resting IMU, as a PX4 vehicle on the ground does; levelling while circling
+would tilt it by atan(0.8 / 9.8) = 4.7 deg), then ramps smoothly into the
+circle over Circle.TR = 2 s.
 
 Tolerances of the perfect-IMU comparison (derivation in `fit_bounds`): the
 truncation of the smoothing fit of src/sim/follow.rs for this trajectory and
@@ -223,35 +228,58 @@ def vec(v) -> np.ndarray:
     return np.array([v.x, v.y, v.z])
 
 
-def check_imu_closed_form(c: Case, tol: dict, msgs=None) -> int:
-    """Every imu/data sample against the ideal IMU on the WGS-84 Earth at its
-    stamp. Returns the number checked."""
+def check_imu_closed_form(c: Case, tol: dict, msgs=None, derived: bool = True) -> int:
+    """imu/data samples against the ideal IMU on the WGS-84 Earth at their
+    stamps. With `derived` (no IMU truth stream) the circle's bound `tol`
+    applies where the whole fit window and interpolation bracket lie in the
+    steady circle (t >= T0 + TR + W + step); at rest (t <= T0 - W - step) the
+    fit is exact (constant position and attitude): FLOAT_MARGIN; the start-up
+    ramp in between is not compared. Without `derived` every sample is
+    compared with `tol`. Returns the number compared."""
     msgs = c.msgs("/imu/data") if msgs is None else msgs
     assert msgs, "no imu/data"
+    edge = HALF_WINDOW_S + 0.02
     worst_f = worst_w = 0.0
     bad = []
+    n = 0
     for m in msgs:
         t = c.player.t_of(stamp_ns(m))
+        if not derived or t >= CIRCLE.steady_from() + edge:
+            tf, tw = tol["da"], tol["dw"]
+        elif t <= CIRCLE.T0 - edge:
+            tf = tw = FLOAT_MARGIN
+        else:
+            continue
+        n += 1
         f_true, w_true = CIRCLE.true_imu(t, ORIGIN)
         ef = float(np.linalg.norm(vec(m.linear_acceleration) - f_true))
         ew = float(np.linalg.norm(vec(m.angular_velocity) - w_true))
         worst_f, worst_w = max(worst_f, ef), max(worst_w, ew)
-        if ef > tol["da"] or ew > tol["dw"]:
+        if ef > tf or ew > tw:
             bad.append((round(t, 3), ef, ew))
-    assert not bad, (f"{len(bad)}/{len(msgs)} IMU samples off the closed form (tolerance f {tol['da']:.2e} m/s^2, "
-                     f"w {tol['dw']:.1e} rad/s); worst f {worst_f:.3e}, w {worst_w:.3e}; first (t, ef, ew): {bad[:5]}")
-    print(f"IMU vs closed form: {len(msgs)} samples, max |df| {worst_f:.3e} m/s^2 (tol {tol['da']:.3e}), "
-          f"max |dw| {worst_w:.3e} rad/s (tol {tol['dw']:.1e})")
-    return len(msgs)
+    assert not bad, (f"{len(bad)}/{n} IMU samples off the closed form (tolerance f {tol['da']:.2e} m/s^2, "
+                     f"w {tol['dw']:.1e} rad/s; at rest {FLOAT_MARGIN}); worst f {worst_f:.3e}, w {worst_w:.3e}; "
+                     f"first (t, ef, ew): {bad[:5]}")
+    print(f"IMU vs closed form: {n} of {len(msgs)} samples compared, max |df| {worst_f:.3e} m/s^2 "
+          f"(tol {tol['da']:.3e}), max |dw| {worst_w:.3e} rad/s (tol {tol['dw']:.1e})")
+    return n
+
+
+def wait_player_time(c: Case, t_s: float, timeout: float = 30.0):
+    """Sleep until the player's clock has reached closed-form time t_s."""
+    deadline = time.monotonic() + timeout
+    while c.player.t_of(c.player.now_stamp_ns()) < t_s:
+        assert time.monotonic() < deadline, f"player did not reach t = {t_s} s"
+        time.sleep(0.02)
 
 
 def earth_terms_matter(tol: dict):
     """The comparison can tell a node without Earth terms from one with them:
-    the Coriolis term 2 Omega x v (~2.9e-4 m/s^2 at 2 m/s) and the Earth rate
-    (~6e-5 rad/s) are each far above the tolerances."""
-    coriolis = 2.0 * np.cross(ORIGIN.omega_ie_enu(), CIRCLE.velocity(1.0))
-    assert np.linalg.norm(coriolis) > 10 * tol["da"], (np.linalg.norm(coriolis), tol)
-    assert np.linalg.norm(ORIGIN.omega_ie_enu()) > 10 * tol["dw"]
+    the Coriolis term 2 Omega x v (1.5e-4 m/s^2 here) and the Earth rate
+    (7.3e-5 rad/s) are each well above the tolerances (2.5e-5 m/s^2, 1e-9 rad/s)."""
+    coriolis = 2.0 * np.cross(ORIGIN.omega_ie_enu(), CIRCLE.velocity(CIRCLE.steady_from() + 1.0))
+    assert np.linalg.norm(coriolis) > 3 * tol["da"], (np.linalg.norm(coriolis), tol)
+    assert np.linalg.norm(ORIGIN.omega_ie_enu()) > 3 * tol["dw"]
 
 
 def check_gps(c: Case, msgs_fix=None, msgs_vel=None) -> tuple[int, int]:
@@ -322,16 +350,20 @@ def check_ins(c: Case, since: float, rate_hz: float = 50.0, seconds: float = 0.0
 
 
 def check_truth_odometry(c: Case, tol: dict):
-    """The node's truth/odometry: body-frame velocity = (V, 0, VZ) and yaw of
-    the closed form. Velocity: the fit's slope bound (C_b_n v_ned = C_b_n0
-    v_n0 exactly). Yaw: the local level frame at the vehicle differs from the
+    """The node's truth/odometry: body-frame velocity and yaw of the closed
+    form. Velocity, where the fit window lies in the steady circle or at rest
+    (see check_imu_closed_form): the fit's slope bound (C_b_n v_ned = C_b_n0
+    v_n0 exactly; the Hermite interpolation adds step^4 / 384 R w^5 ~ 2e-11).
+    Yaw, everywhere: the local level frame at the vehicle differs from the
     origin's by < |p| / R_earth (< 5e-6 rad within 30 m): 1e-5 rad."""
     msgs = c.msgs("/truth/odometry")
     assert msgs
+    edge = HALF_WINDOW_S + 0.02
     for m in msgs:
         t = c.player.t_of(stamp_ns(m))
-        dv = np.linalg.norm(vec(m.twist.twist.linear) - CIRCLE.velocity_body(t))
-        assert dv <= tol["dv"], f"truth/odometry velocity off by {dv:.2e} m/s at t = {t:.3f} s (tolerance {tol['dv']:.2e})"
+        if t >= CIRCLE.steady_from() + edge or t <= CIRCLE.T0 - edge:
+            dv = np.linalg.norm(vec(m.twist.twist.linear) - CIRCLE.velocity_body(t))
+            assert dv <= tol["dv"], f"truth/odometry velocity off by {dv:.2e} m/s at t = {t:.3f} s (tolerance {tol['dv']:.2e})"
         q = m.pose.pose.orientation
         yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
         dy = math.remainder(yaw - CIRCLE.yaw(t), 2 * math.pi)
@@ -368,9 +400,23 @@ def check_all_finite(c: Case):
                     x = float(kv.value)
                 except ValueError:
                     continue
-                # Before any truth arrived an age may honestly be unknown.
-                if not (s.name == TRUTH_DIAG and level_int(s.level) == 2):
-                    assert math.isfinite(x), f"{s.name}: {kv.key} = {kv.value}"
+                # The age of a stream that has not delivered a sample yet
+                # (the IMU when none is followed), or its rate before two
+                # samples, is honestly unknown: NaN, and only then.
+                if s.name == TRUTH_DIAG and kv.key.endswith(("age_s", "rate_hz")) and not math.isfinite(x):
+                    vals = {k.key: k.value for k in s.values}
+                    stream = "imu_received" if kv.key.startswith("imu") else "odometry_received"
+                    limit = 1 if kv.key.endswith("age_s") else 2
+                    assert count(vals, stream) < limit, f"{s.name}: {kv.key} = {kv.value} with {stream} = {vals[stream]}"
+                    continue
+                # The INS status reports NaN for what it has no value of yet
+                # before its first GPS fusion (time_since_gps_fused_s: "NaN if
+                # never fused", msg/msg/InsStatus.msg).
+                if s.name == INS_DIAG and not math.isfinite(x):
+                    vals = {k.key: k.value for k in s.values}
+                    assert count(vals, "gps_fused") == 0, f"{s.name}: {kv.key} = {kv.value} after GPS was fused"
+                    continue
+                assert math.isfinite(x), f"{s.name}: {kv.key} = {kv.value}"
     for g in c.px4.since(0.0):
         m = g.msg
         if math.isfinite(m.q[0]) and m.quality > 0:
@@ -400,6 +446,7 @@ def test_a_odometry_only_wall_time(spare_domains):
         assert pre[1] == 2, f"truth status before any truth: level {pre[1]} ({pre[2]!r}), expected ERROR (2)"
         c.player.start()
         t_aided = wait_ins_aided(c)
+        wait_player_time(c, CIRCLE.steady_from() + 1.0)
         time.sleep(8.0)
         t_end = time.monotonic()
         # Diagnostics: OK over the whole aided window, counters consistent.
@@ -414,11 +461,16 @@ def test_a_odometry_only_wall_time(spare_domains):
         assert not is_true(v["stale"]), v
         assert 0.0 <= float(v["age_s"]) < TIMEOUT_S, v
         n = check_imu_closed_form(c, tol)
-        assert n >= 0.9 * 100 * 8, f"only {n} IMU samples"
+        assert n >= 0.9 * 100 * 8, f"only {n} IMU samples compared"
         assert strictly_increasing([stamp_ns(m) for m in c.msgs("/imu/data")])
         check_truth_odometry(c, tol)
         check_gps(c)
-        check_ins(c, t_aided, seconds=8.0)
+        # No INS consistency check here: with every IMU noise term zero the
+        # filter's process noise is zero and its covariance collapses (roll /
+        # pitch sigma ~1e-8 rad after a few seconds) below what the derived
+        # truth can support (|df| up to 2.5e-5 m/s^2, i.e. ~2.6e-6 rad of
+        # tilt), so normalised errors of ~300 would test a degenerate filter,
+        # not the follow mode. The INS is checked with the x500 noise in (c).
         check_all_finite(c)
 
 
@@ -440,7 +492,7 @@ def test_b_with_noiseless_imu(spare_domains):
         time.sleep(6.0)
         v = truth_diags(c)[-1][4]
         assert count(v, "imu_received") >= 0.9 * 100 * 6, v
-        n = check_imu_closed_form(c, tol)
+        n = check_imu_closed_form(c, tol, derived=False)
         assert n >= 0.9 * 100 * 6
         check_truth_odometry(c, tol)
         check_gps(c)
@@ -517,7 +569,7 @@ def test_d_gap_reversal_nan_raise_warn_and_never_reach_the_outputs(spare_domains
         p.start()
         ok = wait_truth_diag(c, lambda lvl, msg, v: lvl == 0, 10.0, since=0.0)
         assert ok is not None, f"truth status never OK:\n{c.node.log()[-3000:]}"
-        time.sleep(2.0)
+        wait_player_time(c, CIRCLE.steady_from() + 1.0)
 
         # 1. A gap of 2 s (> truth.timeout_s = 0.5 s): WARN with stale true
         #    before the stream resumes, then OK once the gap is older than the
@@ -526,6 +578,7 @@ def test_d_gap_reversal_nan_raise_warn_and_never_reach_the_outputs(spare_domains
         t_gap = time.monotonic()
         p.pause()
         stale = wait_truth_diag(c, lambda lvl, msg, v: lvl == 1 and is_true(v.get("stale", "")), 2.0, since=t_gap)
+        time.sleep(max(0.0, t_gap + 2.0 - time.monotonic()))
         t_res = time.monotonic()
         p.resume()
         assert stale is not None, f"no WARN stale during a 2 s truth gap: {[(x[2], x[3]) for x in truth_diags(c, t_gap)]}"

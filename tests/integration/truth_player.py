@@ -127,31 +127,60 @@ def rot_z(psi: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Circle:
-    """p(t) = (R cos wt, R sin wt, Z0 + VZ t) in ENU, yaw psi = wt + pi/2."""
+    """At rest for T0 s (as a vehicle on the ground before take-off, so the
+    INS levels on a resting IMU), then a smooth start over TR s (speed
+    ramped with the quintic smoothstep S(u) = 6u^5 - 15u^4 + 10u^3, whose
+    first and second derivatives vanish at both ends), then steady flight:
+    a horizontal circle of radius R at speed V climbing at VZ, yaw along the
+    velocity. With the progress g(t) = int_0^t r, r = S((t - T0) / TR):
+    p(t) = (R cos th, R sin th, Z0 + VZ g), th = (V / R) g, yaw = th + pi/2,
+    body rate (0, 0, th') about the up axis (constant V / R when steady)."""
 
     R: float = 5.0
     V: float = 2.0
     VZ: float = 0.5
     Z0: float = 0.0
+    T0: float = 4.0
+    TR: float = 2.0
 
     @property
     def omega(self) -> float:
+        """Steady body rate V / R [rad/s]."""
         return self.V / self.R
 
+    def steady_from(self) -> float:
+        return self.T0 + self.TR
+
+    def _ramp(self, t: float) -> tuple[float, float, float]:
+        """(g, r, r') at t."""
+        if t <= self.T0:
+            return 0.0, 0.0, 0.0
+        u = (t - self.T0) / self.TR
+        if u >= 1.0:
+            return self.TR * 0.5 + (t - self.T0 - self.TR), 1.0, 0.0
+        g = self.TR * (u**6 - 3 * u**5 + 2.5 * u**4)
+        r = 6 * u**5 - 15 * u**4 + 10 * u**3
+        dr = (30 * u**4 - 60 * u**3 + 30 * u**2) / self.TR
+        return g, r, dr
+
     def theta(self, t: float) -> float:
-        return self.omega * t
+        return self.omega * self._ramp(t)[0]
 
     def position(self, t: float) -> np.ndarray:
-        th = self.theta(t)
-        return np.array([self.R * math.cos(th), self.R * math.sin(th), self.Z0 + self.VZ * t])
+        g, _, _ = self._ramp(t)
+        th = self.omega * g
+        return np.array([self.R * math.cos(th), self.R * math.sin(th), self.Z0 + self.VZ * g])
 
     def velocity(self, t: float) -> np.ndarray:
-        th = self.theta(t)
-        return np.array([-self.V * math.sin(th), self.V * math.cos(th), self.VZ])
+        g, r, _ = self._ramp(t)
+        th, thd = self.omega * g, self.omega * r
+        return np.array([-self.R * math.sin(th) * thd, self.R * math.cos(th) * thd, self.VZ * r])
 
     def acceleration(self, t: float) -> np.ndarray:
-        th, w = self.theta(t), self.omega
-        return np.array([-self.V * w * math.cos(th), -self.V * w * math.sin(th), 0.0])
+        g, r, dr = self._ramp(t)
+        th, thd, thdd = self.omega * g, self.omega * r, self.omega * dr
+        c, s = math.cos(th), math.sin(th)
+        return np.array([-self.R * (c * thd**2 + s * thdd), self.R * (-s * thd**2 + c * thdd), self.VZ * dr])
 
     def yaw(self, t: float) -> float:
         return self.theta(t) + math.pi / 2.0
@@ -165,8 +194,8 @@ class Circle:
         half = 0.5 * self.yaw(t)
         return math.cos(half), 0.0, 0.0, math.sin(half)
 
-    def omega_wb_b(self) -> np.ndarray:
-        return np.array([0.0, 0.0, self.omega])
+    def omega_wb_b(self, t: float) -> np.ndarray:
+        return np.array([0.0, 0.0, self.omega * self._ramp(t)[1]])
 
     def velocity_body(self, t: float) -> np.ndarray:
         return self.c_w_b(t).T @ self.velocity(t)
@@ -175,7 +204,7 @@ class Circle:
         """What Gazebo's IMU reports (flat, non-rotating world): specific
         force R_bw (a_w - g_w) with g_w = (0, 0, -g_sim), and omega_wb_b."""
         f = self.c_w_b(t).T @ (self.acceleration(t) - np.array([0.0, 0.0, -g_sim]))
-        return f, self.omega_wb_b()
+        return f, self.omega_wb_b(t)
 
     def true_imu(self, t: float, origin: Origin) -> tuple[np.ndarray, np.ndarray]:
         """What an ideal IMU on the rotating WGS-84 Earth reads (Groves eqs.
@@ -186,7 +215,7 @@ class Circle:
         p, v, a = self.position(t), self.velocity(t), self.acceleration(t)
         w_ie = origin.omega_ie_enu()
         f = c_bw @ (a + 2.0 * np.cross(w_ie, v) - origin.gravity_enu(p))
-        return f, self.omega_wb_b() + c_bw @ w_ie
+        return f, self.omega_wb_b(t) + c_bw @ w_ie
 
 
 # ---------------------------------------------------------------- the player
@@ -271,7 +300,7 @@ class Player:
          m.pose.pose.orientation.y, m.pose.pose.orientation.z) = (float(x) for x in q)
         vb = c.velocity_body(t)
         m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = (float(x) for x in vb)
-        w = c.omega_wb_b()
+        w = c.omega_wb_b(t)
         m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z = (float(x) for x in w)
         return m
 
