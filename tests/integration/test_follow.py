@@ -117,6 +117,25 @@ def fit_bounds(step_s: float, circle: Circle = CIRCLE) -> dict[str, float]:
     return {"dv": dv + FLOAT_MARGIN, "da": da_interp + 2 * 7.3e-5 * dv + FLOAT_MARGIN, "dw": FLOAT_MARGIN}
 
 
+def ramp_velocity_error(step_s: float, circle: Circle = CIRCLE) -> float:
+    """Largest velocity error of the node's fit over the whole played
+    trajectory, start-up ramp included: the least-squares polynomial of
+    degree DEGREE through the samples in [-W, W] (follow.rs "Truth at time
+    t"), evaluated here on the closed-form positions at every sample of the
+    first 10 s. The ramp's discontinuous fourth derivative at its ends (the
+    quintic smoothstep) dominates: ~3.3e-6 m/s at t = T0. It matters only
+    through the Coriolis term when the IMU truth is given (case b)."""
+    k = int(round(HALF_WINDOW_S / step_s))
+    offsets = np.arange(-k, k + 1) * step_s
+    pinv = np.linalg.pinv(np.vander(offsets, DEGREE + 1, increasing=True))
+    worst = 0.0
+    for i in range(int(round(10.0 / step_s))):
+        t = i * step_s
+        y = np.array([circle.position(t + s) - circle.position(t) for s in offsets])
+        worst = max(worst, float(np.linalg.norm((pinv @ y)[1] - circle.velocity(t))))
+    return worst
+
+
 # ---------------------------------------------------------------- running a case
 
 
@@ -481,9 +500,14 @@ def test_b_with_noiseless_imu(spare_domains):
     # The node's 100 Hz IMU samples fall on the truth IMU's stamps (both on a
     # 10 ms grid from the first odometry stamp), so the IMU truth is used as
     # it is: f = f_gz + C_b_n0 (g_sim e_down + 2 Omega x v - g(r)), w = w_gz +
-    # C_b_n0 Omega. The only derived quantity is v in the Coriolis term
-    # (2 Omega |dv| < 1e-13) and the position in g(r): rounding, FLOAT_MARGIN.
-    tol = {"da": FLOAT_MARGIN, "dw": FLOAT_MARGIN, "dv": fit_bounds(0.02)["dv"]}
+    # C_b_n0 Omega, at every sample, ramp included. The derived quantities
+    # left are v in the Coriolis term, 2 Omega |dv| with |dv| from
+    # ramp_velocity_error (~4.8e-10 m/s^2), the attitude between odometry
+    # samples (exact when steady, Hermite error < 1e-8 rad on the ramp,
+    # multiplying |g_sim - g| ~ 3e-3 m/s^2: < 3e-11) and the position in g(r)
+    # (< 1e-9 m * 3.1e-6 s^-2): so 2 Omega |dv| + FLOAT_MARGIN.
+    dv_ramp = ramp_velocity_error(0.02)
+    tol = {"da": 2 * 7.2921e-5 * dv_ramp + FLOAT_MARGIN, "dw": FLOAT_MARGIN, "dv": fit_bounds(0.02)["dv"]}
     args = follow_args("-p", "truth.imu_topic:=/x500_0/imu", "-p", "truth.imu_earth_terms:=true")
     with case(spare_domains, args, imu_topic="/x500_0/imu", step_ns=10_000_000, odom_every=2) as c:
         c.player.start()
