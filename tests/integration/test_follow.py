@@ -421,12 +421,16 @@ def check_all_finite(c: Case):
                     continue
                 # The age of a stream that has not delivered a sample yet
                 # (the IMU when none is followed), or its rate before two
-                # samples, is honestly unknown: NaN, and only then.
+                # samples, is honestly unknown: NaN, and only then; so is any
+                # age before the node has a ROS time (use_sim_time before the
+                # first /clock: the array is then stamped 0).
                 if s.name == TRUTH_DIAG and kv.key.endswith(("age_s", "rate_hz")) and not math.isfinite(x):
                     vals = {k.key: k.value for k in s.values}
                     stream = "imu_received" if kv.key.startswith("imu") else "odometry_received"
                     limit = 1 if kv.key.endswith("age_s") else 2
-                    assert count(vals, stream) < limit, f"{s.name}: {kv.key} = {kv.value} with {stream} = {vals[stream]}"
+                    no_clock = kv.key.endswith("age_s") and stamp_ns(r.msg) == 0
+                    assert no_clock or count(vals, stream) < limit, \
+                        f"{s.name}: {kv.key} = {kv.value} with {stream} = {vals[stream]}, stamp {stamp_ns(r.msg)}"
                     continue
                 # The INS status reports NaN for what it has no value of yet
                 # before its first GPS fusion (time_since_gps_fused_s: "NaN if
