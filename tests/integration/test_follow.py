@@ -104,17 +104,29 @@ def fit_bounds(step_s: float, circle: Circle = CIRCLE) -> dict[str, float]:
     to rounding. The specific force then errs by |da| plus the Coriolis term's
     2 Omega |dv| and the gravity gradient (3.1e-6 s^-2) times the position
     interpolation error (step^4 / 384 * R w^4 < 1e-10 m), both < 1e-12.
+    The reader is best effort, so the bound also covers a window that lost
+    one message (any offset but the centre: then there is no fit there): the
+    same sum over the remaining offsets, with the interpolation step doubled.
+    For the test's 20 ms step that is 4.27e-5 m/s^2 against 2.53e-5 for the
+    full window; a full window reaches its bound on the circle (both error
+    terms have the same sign), so a single lost message must not fail it.
+    Two lost in one window would exceed it: at loopback rates that would be a
+    node or transport fault worth a failure.
     """
     k = int(round(HALF_WINDOW_S / step_s))
-    offsets = np.arange(-k, k + 1) * step_s
+    full = np.arange(-k, k + 1) * step_s
     w, r = circle.omega, circle.R
-    dv = da = 0.0
-    for n in range(DEGREE + 1, 15):
-        s1, c2 = projection(offsets, DEGREE, n)
-        dv += r * w**n * abs(s1) / factorial(n)
-        da += r * w**n * abs(c2) / factorial(n)
-    da_interp = da + step_s**2 / 8.0 * r * w**4
-    return {"dv": dv + FLOAT_MARGIN, "da": da_interp + 2 * 7.3e-5 * dv + FLOAT_MARGIN, "dw": FLOAT_MARGIN}
+    windows = [(full, step_s)] + [(np.delete(full, i), 2.0 * step_s) for i in range(len(full)) if i != k]
+    dv_max = da_max = 0.0
+    for offsets, gap in windows:
+        dv = da = 0.0
+        for n in range(DEGREE + 1, 15):
+            s1, c2 = projection(offsets, DEGREE, n)
+            dv += r * w**n * abs(s1) / factorial(n)
+            da += r * w**n * abs(c2) / factorial(n)
+        dv_max = max(dv_max, dv)
+        da_max = max(da_max, da + gap**2 / 8.0 * r * w**4)
+    return {"dv": dv_max + FLOAT_MARGIN, "da": da_max + 2 * 7.3e-5 * dv_max + FLOAT_MARGIN, "dw": FLOAT_MARGIN}
 
 
 def ramp_velocity_error(step_s: float, circle: Circle = CIRCLE) -> float:
@@ -295,7 +307,7 @@ def wait_player_time(c: Case, t_s: float, timeout: float = 30.0):
 def earth_terms_matter(tol: dict):
     """The comparison can tell a node without Earth terms from one with them:
     the Coriolis term 2 Omega x v (1.5e-4 m/s^2 here) and the Earth rate
-    (7.3e-5 rad/s) are each well above the tolerances (2.5e-5 m/s^2, 1e-9 rad/s)."""
+    (7.3e-5 rad/s) are each well above the tolerances (4.3e-5 m/s^2 with one lost message, 1e-9 rad/s)."""
     coriolis = 2.0 * np.cross(ORIGIN.omega_ie_enu(), CIRCLE.velocity(CIRCLE.steady_from() + 1.0))
     assert np.linalg.norm(coriolis) > 3 * tol["da"], (np.linalg.norm(coriolis), tol)
     assert np.linalg.norm(ORIGIN.omega_ie_enu()) > 3 * tol["dw"]
