@@ -278,6 +278,11 @@ pub struct SimConfig {
     /// The node's onboard-INS outputs (parameters `odom_rate_hz`,
     /// `px4_timestamp_zero`, `ins_heading_error_deg`).
     pub ins_outputs: InsOutputConfig,
+    /// Pacing of the node's simulation task (parameter `publish_batch_ms`)
+    /// [ms]: it wakes at most once per this period and emits every event due
+    /// by then as one batch (stamps stay exact; an event leaves at most this
+    /// late). 0 = one wake-up per event.
+    pub publish_batch_ms: f64,
 }
 
 /// Outputs of the node's onboard INS (issue 3, "Outputs").
@@ -316,6 +321,7 @@ impl Default for SimConfig {
             frames: FrameIds::default(),
             truth: TruthConfig::default(),
             ins_outputs: InsOutputConfig::default(),
+            publish_batch_ms: 4.0,
         }
     }
 }

@@ -627,6 +627,10 @@ fn set_sdf(cfg: &mut SimConfig, path: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Valid `publish_batch_ms` [ms]: up to 20 ms of added latency (PX4 EKF2
+/// compensates a fixed delay with `EKF2_EV_DELAY`).
+pub const PUBLISH_BATCH_RANGE_MS: (f64, f64) = (0.0, 20.0);
+
 fn general_params() -> Vec<Param> {
     vec![
         Param::string(
@@ -651,6 +655,14 @@ fn general_params() -> Vec<Param> {
             |c, v| c.imu_rate_hz = v,
         ),
         Param::double("gps_rate_hz", "Hz", GPS_RATE_RANGE_HZ, "GPS fix rate (independent of the IMU rate)", |c| c.gps_rate_hz, |c, v| c.gps_rate_hz = v),
+        Param::double(
+            "publish_batch_ms",
+            "ms",
+            PUBLISH_BATCH_RANGE_MS,
+            "The node wakes at most once per this period and publishes every sample due by then (stamps stay exact; a sample leaves at most this late); 0 = one wake-up per sample",
+            |c| c.publish_batch_ms,
+            |c, v| c.publish_batch_ms = v,
+        ),
         Param::string(
             "imu_preset",
             Check::Preset,

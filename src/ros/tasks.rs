@@ -34,8 +34,18 @@ use crate::earth::Geodetic;
 use crate::sim::engine::{SimEvent, Simulator};
 use crate::types::TimeNs;
 
-/// Capacity of each event channel: about 0.5 s of IMU samples at 1 kHz.
-pub const EVENT_CHANNEL_CAPACITY: usize = 512;
+/// Capacity of each event channel, in batches (a batch holds at most
+/// [`MAX_BATCH_EVENTS`] events; with the default 4 ms batches at 1 kHz this
+/// is about 0.5 s of IMU samples).
+pub const EVENT_CHANNEL_CAPACITY: usize = 128;
+
+/// Most events in one batch: a task that fell behind catches up in batches
+/// of this size, so one hand-off never holds more than this.
+pub const MAX_BATCH_EVENTS: usize = 64;
+
+/// Events handed to the sinks at one wake-up of the simulation task, in
+/// scenario-time order.
+pub type EventBatch = Vec<SimEvent>;
 
 /// Rate of `truth/odometry` [Hz] (at most the IMU rate): the truth of the
 /// IMU samples that fall on this grid of scenario time. Ground-truth odometry
@@ -55,26 +65,31 @@ impl Pacer {
     }
 }
 
-/// Where the simulation task sends its events.
+/// Where the simulation task sends its events, in batches.
 #[derive(Default)]
 pub struct Sinks {
-    senders: Vec<mpsc::Sender<SimEvent>>,
+    senders: Vec<mpsc::Sender<EventBatch>>,
 }
 
 impl Sinks {
-    /// A new bounded sink; the receiver gets every event from now on.
-    pub fn add(&mut self, capacity: usize) -> mpsc::Receiver<SimEvent> {
+    /// A new bounded sink (`capacity` batches); the receiver gets every
+    /// event from now on.
+    pub fn add(&mut self, capacity: usize) -> mpsc::Receiver<EventBatch> {
         let (tx, rx) = mpsc::channel(capacity);
         self.senders.push(tx);
         rx
     }
 
-    /// Send to every sink (waiting while one is full). Sinks whose receiver
-    /// is gone are dropped; `false` when none is left.
-    async fn send(&mut self, ev: SimEvent) -> bool {
+    /// Send one batch to every sink (waiting while one is full): one channel
+    /// message per sink, the last sink gets the batch itself (no copy).
+    /// Sinks whose receiver is gone are dropped; `false` when none is left.
+    pub async fn send_batch(&mut self, batch: EventBatch) -> bool {
         let mut closed = Vec::new();
+        let n = self.senders.len();
+        let mut batch = Some(batch);
         for (i, s) in self.senders.iter().enumerate() {
-            if s.send(ev.clone()).await.is_err() {
+            let b = if i + 1 == n { batch.take().unwrap_or_default() } else { batch.as_ref().map(|b| b.clone()).unwrap_or_default() };
+            if s.send(b).await.is_err() {
                 closed.push(i);
             }
         }
@@ -83,59 +98,94 @@ impl Sinks {
         }
         !self.senders.is_empty()
     }
+
+    /// Send one event (a batch of one).
+    pub async fn send(&mut self, ev: SimEvent) -> bool {
+        self.send_batch(vec![ev]).await
+    }
+}
+
+/// Wake-up period of the simulation task from `publish_batch_ms` (`None` =
+/// one wake-up per event).
+fn batch_period(cfg: &SimConfig) -> Option<Duration> {
+    let ms = cfg.publish_batch_ms;
+    (ms.is_finite() && ms > 0.0).then(|| Duration::from_secs_f64(ms * 1e-3))
 }
 
 /// Run the simulation until every sink is closed. Never returns an error: a
 /// configuration the engine refuses is logged and the previous one stays.
+///
+/// Pacing: the task wakes at `max(deadline of the next event, previous
+/// wake-up + publish_batch_ms)` and then emits every event that is due
+/// (deadline <= now) as one batch. So no event leaves before its scenario
+/// time, each leaves at most `publish_batch_ms` (plus timer slack) after it,
+/// stamps stay exact (they are scenario times), and at 1 kHz with 4 ms
+/// batches the node wakes 250 times a second instead of 1000. With
+/// `publish_batch_ms = 0` every event is its own wake-up.
 pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<SimConfig>, pacer: Pacer, mut sinks: Sinks) {
     let mut cfg_open = true;
+    let mut batch = batch_period(&cfg_rx.borrow());
+    let mut earliest_wake = pacer.start;
     loop {
         if cfg_open && cfg_rx.has_changed().unwrap_or(false) {
-            apply_config(&mut sim, &mut cfg_rx);
+            batch = apply_config(&mut sim, &mut cfg_rx);
         }
-        let t = sim.peek_next_time();
-        let deadline = pacer.deadline(t);
-        if deadline > Instant::now() {
+        let wake = pacer.deadline(sim.peek_next_time()).max(earliest_wake);
+        if wake > Instant::now() {
             if cfg_open {
                 tokio::select! {
-                    _ = tokio::time::sleep_until(deadline) => {}
+                    _ = tokio::time::sleep_until(wake) => {}
                     changed = cfg_rx.changed() => {
                         // `changed()` marks the value seen: apply it now, then
                         // re-plan (a new rate may move the next event).
                         match changed {
-                            Ok(()) => apply_config(&mut sim, &mut cfg_rx),
+                            Ok(()) => batch = apply_config(&mut sim, &mut cfg_rx),
                             Err(_) => cfg_open = false,
                         }
                         continue;
                     }
                 }
             } else {
-                tokio::time::sleep_until(deadline).await;
+                tokio::time::sleep_until(wake).await;
             }
         }
-        match sim.step() {
-            Ok(ev) => {
-                if !sinks.send(ev).await {
-                    return;
+        let now = Instant::now();
+        // On the wake-up grid (not `now + period`), so timer slack does not
+        // accumulate.
+        earliest_wake = batch.map_or(wake, |p| wake + p);
+        let mut events = EventBatch::with_capacity(8);
+        // At least one event per wake-up (the one that was due), then all
+        // others that are due, up to the batch limit.
+        loop {
+            match sim.step() {
+                Ok(ev) => events.push(ev),
+                // A non-finite truth or sample is dropped by the engine,
+                // counted, and never published.
+                Err(e) => {
+                    let n = sim.counters().rejected_non_finite;
+                    if n <= 5 || n % 1000 == 0 {
+                        tracing::warn!("{e} ({n} dropped so far)");
+                    }
                 }
             }
-            // A non-finite truth or sample is dropped by the engine, counted,
-            // and never published.
-            Err(e) => {
-                let n = sim.counters().rejected_non_finite;
-                if n <= 5 || n % 1000 == 0 {
-                    tracing::warn!("{e} ({n} dropped so far)");
-                }
+            if events.len() >= MAX_BATCH_EVENTS || pacer.deadline(sim.peek_next_time()) > now {
+                break;
             }
+        }
+        if !events.is_empty() && !sinks.send_batch(events).await {
+            return;
         }
     }
 }
 
-fn apply_config(sim: &mut Simulator, cfg_rx: &mut watch::Receiver<SimConfig>) {
+/// Apply the newest configuration; returns the wake-up period it asks for.
+fn apply_config(sim: &mut Simulator, cfg_rx: &mut watch::Receiver<SimConfig>) -> Option<Duration> {
     let cfg = cfg_rx.borrow_and_update().clone();
+    let batch = batch_period(&cfg);
     if let Err(e) = sim.set_config(cfg) {
         tracing::error!("simulation refused the new configuration, keeping the previous one: {e}");
     }
+    batch
 }
 
 /// The node's publishers.
@@ -187,7 +237,7 @@ async fn publish<M: serde::Serialize>(p: &Publisher<M>, m: M, what: &str, failed
 
 /// Publish every event until the simulation task ends.
 pub async fn publish_task(
-    mut rx: mpsc::Receiver<SimEvent>,
+    mut rx: mpsc::Receiver<EventBatch>,
     pubs: Publishers,
     mut cfg_rx: watch::Receiver<SimConfig>,
     clock: StampClock,
@@ -198,42 +248,44 @@ pub async fn publish_task(
     let mut origin: Option<Geodetic> = None;
     let truth_period_ns = (1e9 / TRUTH_RATE_HZ).round() as TimeNs;
     let mut next_truth_ns: TimeNs = 0;
-    while let Some(ev) = rx.recv().await {
+    while let Some(batch) = rx.recv().await {
         if cfg_rx.has_changed().unwrap_or(false) {
             view = View::new(&cfg_rx.borrow_and_update());
         }
-        match ev {
-            SimEvent::Imu { truth, sample } => {
-                let stamp = clock.stamp(sample.t_ns);
-                let m = convert::imu_msg(&sample, &view.gyro_var, &view.accel_var, &view.frames.imu, stamp);
-                if publish(&pubs.imu, m, "imu/data", &mut stats.failed).await {
-                    stats.imu += 1;
-                }
-                let o = *origin.get_or_insert(truth.pos);
-                if truth.t_ns >= next_truth_ns {
-                    // Next slot on the absolute grid after this sample.
-                    next_truth_ns = (truth.t_ns / truth_period_ns + 1) * truth_period_ns;
-                    let m = convert::truth_odometry(&truth, &o, &view.frames.world, &view.frames.base, clock.stamp(truth.t_ns));
-                    if publish(&pubs.truth, m, "truth/odometry", &mut stats.failed).await {
-                        stats.truth += 1;
+        for ev in batch {
+            match ev {
+                SimEvent::Imu { truth, sample } => {
+                    let stamp = clock.stamp(sample.t_ns);
+                    let m = convert::imu_msg(&sample, &view.gyro_var, &view.accel_var, &view.frames.imu, stamp);
+                    if publish(&pubs.imu, m, "imu/data", &mut stats.failed).await {
+                        stats.imu += 1;
+                    }
+                    let o = *origin.get_or_insert(truth.pos);
+                    if truth.t_ns >= next_truth_ns {
+                        // Next slot on the absolute grid after this sample.
+                        next_truth_ns = (truth.t_ns / truth_period_ns + 1) * truth_period_ns;
+                        let m = convert::truth_odometry(&truth, &o, &view.frames.world, &view.frames.base, clock.stamp(truth.t_ns));
+                        if publish(&pubs.truth, m, "truth/odometry", &mut stats.failed).await {
+                            stats.truth += 1;
+                        }
                     }
                 }
-            }
-            SimEvent::Gps { truth, fix } => {
-                origin.get_or_insert(truth.pos);
-                let stamp = clock.stamp(fix.t_ns);
-                let m = convert::navsat_fix(&fix, &view.frames.gps, stamp);
-                let has_fix = m.status.status >= 0;
-                if publish(&pubs.fix, m, "gps/fix", &mut stats.failed).await {
-                    if has_fix {
-                        stats.fix += 1;
-                    } else {
-                        stats.no_fix += 1;
+                SimEvent::Gps { truth, fix } => {
+                    origin.get_or_insert(truth.pos);
+                    let stamp = clock.stamp(fix.t_ns);
+                    let m = convert::navsat_fix(&fix, &view.frames.gps, stamp);
+                    let has_fix = m.status.status >= 0;
+                    if publish(&pubs.fix, m, "gps/fix", &mut stats.failed).await {
+                        if has_fix {
+                            stats.fix += 1;
+                        } else {
+                            stats.no_fix += 1;
+                        }
                     }
-                }
-                if let Some(m) = convert::gps_velocity(&fix, &view.frames.world, stamp) {
-                    if publish(&pubs.vel, m, "gps/vel", &mut stats.failed).await {
-                        stats.vel += 1;
+                    if let Some(m) = convert::gps_velocity(&fix, &view.frames.world, stamp) {
+                        if publish(&pubs.vel, m, "gps/vel", &mut stats.failed).await {
+                            stats.vel += 1;
+                        }
                     }
                 }
             }
@@ -276,7 +328,7 @@ pub const DIAG_PERIOD_S: f64 = 1.0;
 /// follows the vehicle until the filter starts and its error is fixed.
 /// `px4_timestamp_zero` and `odom_rate_hz` are read live.
 pub async fn estimator_task(
-    mut rx: mpsc::Receiver<SimEvent>,
+    mut rx: mpsc::Receiver<EventBatch>,
     pubs: InsPublishers,
     mut cfg_rx: watch::Receiver<SimConfig>,
     clock: StampClock,
@@ -304,66 +356,68 @@ pub async fn estimator_task(
     let mut next_diag_ns: TimeNs = 0;
     let mut last_level: Option<u8> = None;
     // Keep draining even without a filter: the simulation must not stall.
-    while let Some(ev) = rx.recv().await {
+    while let Some(batch) = rx.recv().await {
         if cfg_rx.has_changed().unwrap_or(false) {
             let c = cfg_rx.borrow_and_update();
             out = c.ins_outputs;
             frames = c.frames.clone();
         }
         let Some(ins) = ins.as_mut() else { continue };
-        match ev {
-            SimEvent::Imu { truth, sample } => {
-                let o = *origin.get_or_insert(truth.pos);
-                if !ins.is_initialised() {
-                    ins.set_heading_hint(align::heading_hint_from_truth(ins_out::truth_yaw(&truth), heading_std, seed));
-                }
-                if let Err(e) = ins.handle_imu(&sample) {
-                    stats.imu_errors += 1;
-                    if stats.imu_errors <= 5 || stats.imu_errors % 1000 == 0 {
-                        tracing::warn!("INS refused an IMU sample: {e} ({} so far)", stats.imu_errors);
+        for ev in batch {
+            match ev {
+                SimEvent::Imu { truth, sample } => {
+                    let o = *origin.get_or_insert(truth.pos);
+                    if !ins.is_initialised() {
+                        ins.set_heading_hint(align::heading_hint_from_truth(ins_out::truth_yaw(&truth), heading_std, seed));
+                    }
+                    if let Err(e) = ins.handle_imu(&sample) {
+                        stats.imu_errors += 1;
+                        if stats.imu_errors <= 5 || stats.imu_errors % 1000 == 0 {
+                            tracing::warn!("INS refused an IMU sample: {e} ({} so far)", stats.imu_errors);
+                        }
+                    }
+                    if sample.t_ns < next_odom_ns {
+                        continue;
+                    }
+                    let period_ns = ((1e9 / out.odom_rate_hz.max(1e-3)).round() as TimeNs).max(1);
+                    next_odom_ns = (sample.t_ns / period_ns + 1) * period_ns;
+                    let stamp = clock.stamp(sample.t_ns);
+                    let solution = ins.output();
+                    let status = ins.status();
+                    if let Some(sol) = solution.as_ref() {
+                        let m = ins_out::ins_odometry(sol, &o, &frames.world, &frames.base, &gyro_var, clock.stamp(sol.nav.t_ns));
+                        if publish(&pubs.odom, m, "ins/odometry", &mut stats.failed).await {
+                            stats.odom += 1;
+                        }
+                    }
+                    let (ts, ts_sample) = if out.px4_timestamp_zero {
+                        (0, 0)
+                    } else {
+                        let sample_ns = solution.as_ref().map_or(sample.t_ns, |s| s.nav.t_ns);
+                        (pacer.start.elapsed().as_micros() as u64, sample_ns / 1000)
+                    };
+                    let m = ins_out::px4_odometry(solution.as_ref(), &o, status.reset_counter, ts, ts_sample);
+                    if publish(&pubs.px4, m, "/fmu/in/vehicle_visual_odometry", &mut stats.failed).await {
+                        stats.px4 += 1;
+                    }
+                    let m = ins_out::ins_status(&status, &frames.world, stamp);
+                    if publish(&pubs.status, m, "ins/status", &mut stats.failed).await {
+                        stats.status += 1;
+                    }
+                    let level = ins_out::diag_level(&status).0;
+                    if last_level != Some(level) || sample.t_ns >= next_diag_ns {
+                        last_level = Some(level);
+                        next_diag_ns = sample.t_ns + (DIAG_PERIOD_S * 1e9) as TimeNs;
+                        let m = ins_out::diagnostics(&status, &hardware_id, stamp);
+                        if publish(&pubs.diag, m, "/diagnostics", &mut stats.failed).await {
+                            stats.diag += 1;
+                        }
                     }
                 }
-                if sample.t_ns < next_odom_ns {
-                    continue;
+                SimEvent::Gps { truth, fix } => {
+                    origin.get_or_insert(truth.pos);
+                    ins.handle_gps(&fix);
                 }
-                let period_ns = ((1e9 / out.odom_rate_hz.max(1e-3)).round() as TimeNs).max(1);
-                next_odom_ns = (sample.t_ns / period_ns + 1) * period_ns;
-                let stamp = clock.stamp(sample.t_ns);
-                let solution = ins.output();
-                let status = ins.status();
-                if let Some(sol) = solution.as_ref() {
-                    let m = ins_out::ins_odometry(sol, &o, &frames.world, &frames.base, &gyro_var, clock.stamp(sol.nav.t_ns));
-                    if publish(&pubs.odom, m, "ins/odometry", &mut stats.failed).await {
-                        stats.odom += 1;
-                    }
-                }
-                let (ts, ts_sample) = if out.px4_timestamp_zero {
-                    (0, 0)
-                } else {
-                    let sample_ns = solution.as_ref().map_or(sample.t_ns, |s| s.nav.t_ns);
-                    (pacer.start.elapsed().as_micros() as u64, sample_ns / 1000)
-                };
-                let m = ins_out::px4_odometry(solution.as_ref(), &o, status.reset_counter, ts, ts_sample);
-                if publish(&pubs.px4, m, "/fmu/in/vehicle_visual_odometry", &mut stats.failed).await {
-                    stats.px4 += 1;
-                }
-                let m = ins_out::ins_status(&status, &frames.world, stamp);
-                if publish(&pubs.status, m, "ins/status", &mut stats.failed).await {
-                    stats.status += 1;
-                }
-                let level = ins_out::diag_level(&status).0;
-                if last_level != Some(level) || sample.t_ns >= next_diag_ns {
-                    last_level = Some(level);
-                    next_diag_ns = sample.t_ns + (DIAG_PERIOD_S * 1e9) as TimeNs;
-                    let m = ins_out::diagnostics(&status, &hardware_id, stamp);
-                    if publish(&pubs.diag, m, "/diagnostics", &mut stats.failed).await {
-                        stats.diag += 1;
-                    }
-                }
-            }
-            SimEvent::Gps { truth, fix } => {
-                origin.get_or_insert(truth.pos);
-                ins.handle_gps(&fix);
             }
         }
     }

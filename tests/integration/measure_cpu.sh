@@ -6,7 +6,10 @@
 #
 #   tests/integration/measure_cpu.sh [IMU_RATE_HZ] [SECONDS] [BINARY]
 #
-# Prints: rate, window, CPU seconds, percent of one core.
+# Prints: rate, window, CPU seconds, percent of one core. With
+# MEASURE_THREADS=1 it also prints the CPU of each thread name over the window
+# (tokio workers vs RustDDS threads), and EXTRA_ARGS adds node arguments
+# (e.g. EXTRA_ARGS="-p publish_batch_ms:=0").
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 repo=$(cd "$here/../.." && pwd)
@@ -18,8 +21,8 @@ venv=${INS_GPS_SIM_VENV:-$repo/.venv-ros}
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-151}
 exec "$here/netns.sh" bash -c '
 set -euo pipefail
-rate=$1 secs=$2 bin=$3 venv=$4 here=$5
-"$bin" --ros-args -p imu_rate_hz:=$rate.0 >/dev/null 2>/tmp/ins_gps_sim_cpu.err &
+rate=$1 secs=$2 bin=$3 venv=$4 here=$5 threads_on=$6 EXTRA_ARGS=$7
+"$bin" --ros-args -p imu_rate_hz:=$rate.0 $EXTRA_ARGS >/dev/null 2>/tmp/ins_gps_sim_cpu.err &
 pid=$!
 "$venv/bin/python" - "$secs" "$here" <<PY &
 import sys, time, rclpy
@@ -48,10 +51,16 @@ py=$!
 sleep 6   # discovery and warm-up
 ticks() { awk "{print \$14 + \$15}" /proc/$pid/stat; }
 hz=$(getconf CLK_TCK)
+threads() { for f in /proc/$pid/task/*/stat; do sed -E "s/^[0-9]+ \((.*)\) [A-Z] /\1|/" "$f" 2>/dev/null | awk -F"|" "{split(\$2, a, \" \"); print \$1 \"|\" (a[11] + a[12])}"; done; }
 t0=$(ticks); s0=$(date +%s.%N)
+[[ "$threads_on" == 1 ]] && threads >/tmp/ins_gps_sim_threads0
 sleep "$secs"
 t1=$(ticks); s1=$(date +%s.%N)
+[[ "$threads_on" == 1 ]] && threads >/tmp/ins_gps_sim_threads1
 kill -TERM $pid; wait $pid || true
 wait $py || true
+if [[ "$threads_on" == 1 ]]; then
+    awk -F"|" -v hz=$hz -v w=$secs "NR==FNR { a[\$1] += \$2; next } { b[\$1] += \$2 } END { for (k in b) printf \"thread %-18s %6.2f %%\n\", k, 100*(b[k]-a[k])/hz/w }" /tmp/ins_gps_sim_threads0 /tmp/ins_gps_sim_threads1 | sort -k3 -nr
+fi
 awk -v a=$t0 -v b=$t1 -v hz=$hz -v s0=$s0 -v s1=$s1 -v r=$rate "BEGIN { cpu=(b-a)/hz; w=s1-s0; printf \"imu_rate_hz=%d window_s=%.1f cpu_s=%.2f cpu_percent_of_one_core=%.2f\n\", r, w, cpu, 100*cpu/w }"
-' bash "$rate" "$secs" "$bin" "$venv" "$here"
+' bash "$rate" "$secs" "$bin" "$venv" "$here" "${MEASURE_THREADS:-0}" "${EXTRA_ARGS:-}"
