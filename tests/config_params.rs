@@ -68,6 +68,8 @@ fn bad_values(p: &params::Param) -> Vec<ParamValue> {
         Check::OneOf(_) => vec![ParamValue::String("sometimes".into()), ParamValue::String(String::new())],
         Check::FrameId => ["", "/imu_link", "imu link", "a//b", "imu/"].iter().map(|s| ParamValue::String((*s).into())).collect(),
         Check::Preset => vec![ParamValue::String("bogus".into()), ParamValue::String("model.sdf".into())],
+        Check::IntOneOf(opts) => (opts.iter().min().unwrap() - 1..=opts.iter().max().unwrap() + 1).filter(|i| !opts.contains(i)).map(ParamValue::Integer).collect(),
+        Check::FilterImu => vec![ParamValue::String("bogus".into()), ParamValue::String(String::new()), ParamValue::String("model.sdf".into())],
         Check::Any | Check::AnyString | Check::OptionalPath => vec![],
     }
 }
@@ -180,8 +182,9 @@ fn startup_only_parameters_say_so_at_run_time() {
         // At start-up they apply.
         params::validate(&cfg, name, &v).unwrap();
     }
-    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, ins_heading_error_deg + the 15 truth.*.
-    assert!(params::specs().iter().filter(|s| !s.runtime).count() == 6 + 15);
+    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, ins_heading_error_deg + the 15 truth.*
+    // + the 8 filter-structure ins.* (states, imu_spec, 5 ins.imu.*, cov_predict_period_s).
+    assert_eq!(params::specs().iter().filter(|s| !s.runtime).count(), 6 + 15 + 8);
     // Runtime parameters go through, bad values still explained.
     params::apply_runtime(&mut cfg, "SIM_GPS_POS_STD", &ParamValue::Double(5.0)).unwrap();
     assert_eq!(cfg.gps.pos_std_m, 5.0);
@@ -242,10 +245,62 @@ fn markdown_table_lists_every_parameter_once() {
 fn compact_table_folds_axes() {
     let t = params::markdown_table_compact();
     let rows = t.lines().filter(|l| l.starts_with("| `")).count();
-    // 11 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth + 3 INS outputs.
-    assert_eq!(rows, 11 + 7 + 2 * 9 + 1 + 15 + 3, "{t}");
+    // 12 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth
+    // + 3 INS outputs + 20 INS filter.
+    assert_eq!(rows, 12 + 7 + 2 * 9 + 1 + 15 + 3 + 20, "{t}");
     assert!(t.contains("| `imu.gyro.{x,y,z}.stddev` | double | `4.36e-5` | rad/s | a finite number in [0, 1] rad/s | yes | Gyro: white noise"), "{t}");
     assert!(t.contains("| `imu.accel.misalignment.{xy,xz,yx,yz,zx,zy}` |"), "{t}");
     assert!(t.contains("| `imu.gyro.g_sensitivity.{xx,xy,xz,yx,yy,yz,zx,zy,zz}` |"), "{t}");
     assert!(t.contains("G[i][j]"), "{t}");
+}
+
+#[test]
+fn ins_filter_parameters_parse_reject_and_say_which_are_live() {
+    let d = SimConfig::default();
+    let mut cfg = d.clone();
+    // GIVEN the defaults THEN they are the filter's (EKF2-like) defaults
+    for (name, v) in [
+        ("ins.states", ParamValue::Integer(15)),
+        ("ins.imu_spec", ParamValue::String("sim".into())),
+        ("ins.gps.gate_sigma", ParamValue::Double(5.0)),
+        ("ins.gps.req_nsats", ParamValue::Integer(6)),
+        ("ins.gps.noaid_timeout_s", ParamValue::Double(5.0)),
+        ("ins.gps.outage_reset_timeout_s", ParamValue::Double(7.0)),
+        ("ins.cov_predict_period_s", ParamValue::Double(0.0)),
+    ] {
+        assert_eq!(params::get(&d, name), Some(v), "{name}");
+    }
+    // WHEN good values are applied at start-up THEN they land in SimConfig::ins
+    params::apply(&mut cfg, "ins.states", &ParamValue::Integer(21)).unwrap();
+    params::apply(&mut cfg, "ins.imu_spec", &ParamValue::String("tactical".into())).unwrap();
+    params::apply(&mut cfg, "ins.imu.gyro_noise_density", &ParamValue::Double(1e-5)).unwrap();
+    params::apply(&mut cfg, "ins.gps.fuse_vertical", &ParamValue::Bool(false)).unwrap();
+    params::apply(&mut cfg, "ins.gps.req_eph_m", &ParamValue::Integer(0)).unwrap();
+    params::apply(&mut cfg, "ins.gps.outage_reset_timeout_s", &ParamValue::Double(2.5)).unwrap();
+    assert_eq!((cfg.ins.states, cfg.ins.imu_spec.as_str(), cfg.ins.fuse_vertical), (21, "tactical", false));
+    assert_eq!((cfg.ins.imu_gyro_noise_density, cfg.ins.req_eph_m, cfg.ins.outage_reset_timeout_s), (1e-5, 0.0, 2.5));
+    // WHEN a bad value is given THEN the reason names the range and the old value stays
+    let r = |n: &str, v: ParamValue| params::validate(&d, n, &v).unwrap_err();
+    assert_eq!(r("ins.states", ParamValue::Integer(18)), "ins.states must be one of 15, 21, got 18; keeping 15");
+    assert!(r("ins.imu_spec", ParamValue::String("platinum".into())).starts_with("ins.imu_spec must be sim (the simulated IMU), custom"));
+    assert!(r("ins.gps.gate_sigma", ParamValue::Double(0.1)).contains("[0.5, 100]"));
+    assert!(r("ins.gps.noaid_timeout_s", ParamValue::Double(f64::NAN)).contains("keeping 5.0"));
+    // A preset file that cannot be loaded is refused by the setter.
+    let mut c2 = d.clone();
+    let e = params::apply(&mut c2, "ins.imu_spec", &ParamValue::String("/nonexistent/grade.yaml".into())).unwrap_err();
+    assert!(e.starts_with("ins.imu_spec: "), "{e}");
+    assert_eq!(c2, d);
+    // Structure is start-up only; GPS aiding is live.
+    let live = |n: &str| params::find(n).unwrap().runtime;
+    for n in ["ins.states", "ins.imu_spec", "ins.imu.accel_bias_std", "ins.imu.bias_tau_s", "ins.cov_predict_period_s"] {
+        assert!(!live(n), "{n}");
+        let e = params::validate_runtime(&d, n, &ParamValue::Integer(21)).unwrap_err();
+        assert!(e.contains("can only be set at start-up"), "{e}");
+    }
+    for n in ["ins.gps.gate_sigma", "ins.gps.fuse_velocity", "ins.gps.req_sacc_m_s", "ins.gps.dead_reckoning_timeout_s", "ins.gps.outage_reset_timeout_s"] {
+        assert!(live(n), "{n}");
+    }
+    let mut c3 = d.clone();
+    params::apply_runtime(&mut c3, "ins.gps.gate_sigma", &ParamValue::Double(3.0)).unwrap();
+    assert_eq!(c3.ins.gate_sigma, 3.0);
 }

@@ -263,3 +263,75 @@ fn consistent_with_decimated_covariance_propagation() {
 fn consistent_with_the_default_x500_imu() {
     check(Case::X500, DURATION_S);
 }
+
+/// Average position NEES over `seeds` at the end of a 60 s GPS denial
+/// (60-120 s of `drone_flight`, x500 IMU at 250 Hz), with the filter
+/// configured through the node's settings (`SimConfig::ins`, `InsConfig::for_sim`).
+fn nees_at_end_of_denial(imu_spec: &str, seeds: std::ops::RangeInclusive<u64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for seed in seeds {
+        let mut sim_cfg = SimConfig {
+            scenario: "drone_flight".into(),
+            seed,
+            jam_windows: vec![JamWindow { start_s: 60.0, end_s: 120.0, mode: JamMode::Denied }],
+            ..SimConfig::default()
+        };
+        sim_cfg.ins.imu_spec = imu_spec.into();
+        let mut sim = Simulator::new(sim_cfg.clone()).expect("valid simulator config");
+        let cfg = InsConfig::try_for_sim(&sim_cfg).expect("the spec resolves");
+        let mut ins = Ins::new(cfg).expect("valid filter config");
+        let mut r = rng::stream(seed, streams::INIT);
+        let z: f64 = StandardNormal.sample(&mut r);
+        let end_ns = 119_900_000_000u64;
+        let mut last = None;
+        while sim.peek_next_time() <= end_ns {
+            match sim.step() {
+                Ok(SimEvent::Imu { truth, sample }) => {
+                    if sample.t_ns == 0 {
+                        ins.set_heading_hint(yaw_of(&truth.q_nb) + z * cfg.init.heading_std_rad);
+                    }
+                    let _ = ins.handle_imu(&sample);
+                    last = Some(truth);
+                }
+                Ok(SimEvent::Gps { fix, .. }) => {
+                    ins.handle_gps(&fix);
+                }
+                Err(_) => {}
+            }
+        }
+        if let (Some(out), Some(t)) = (ins.output(), last) {
+            sum += nees(&out, &t)[0];
+            n += 1;
+        }
+    }
+    assert!(n > 0);
+    sum / n as f64
+}
+
+/// GIVEN the simulated x500 IMU and a filter told (`ins.imu_spec =
+/// navigation`) that it has a navigation-grade IMU, M = 10 seeds
+/// WHEN GPS is denied for 60 s
+/// THEN the average position NEES at the end of the denial is far above its
+/// 95 % chi-square band (the filter is over-confident: its covariance grows
+/// with the assumed 0.005 mg bias while the x500's ~0.07 mg bias acts);
+/// AND the same runs with `ins.imu_spec = sim` stay below the band's upper
+/// 99.9 % point (the control: it is the belief, not the scenario).
+///
+/// Band: M runs of a consistent 3-dof NEES give `M avg ~ chi2(3M)`, so the
+/// upper 97.5 % point of the average is `chi2.ppf(0.975, 30) / 10` = 4.70 and
+/// the 99.9 % point 5.97 (Wilson-Hilferty, error < 1 % at 30 dof). The
+/// over-confident filter must exceed 3x the 97.5 % point; the control, which
+/// is consistent by the tests above, exceeds the 99.9 % point with
+/// probability 1e-3.
+#[test]
+fn a_filter_that_believes_a_better_imu_is_over_confident() {
+    const RUNS: u64 = 10;
+    let dof = 3.0 * RUNS as f64;
+    let hi_975 = chi2_quantile(0.975, dof) / RUNS as f64;
+    let hi_999 = chi2_quantile(0.999, dof) / RUNS as f64;
+    let believes_better = nees_at_end_of_denial("navigation", 1..=RUNS);
+    let honest = nees_at_end_of_denial("sim", 1..=RUNS);
+    println!("position NEES at the end of a 60 s denial: filter assumes navigation grade {believes_better:.1}, assumes the simulated x500 {honest:.2}; band upper 97.5 % {hi_975:.2}, 99.9 % {hi_999:.2}");
+    assert!(believes_better > 3.0 * hi_975, "over-confident filter NEES {believes_better} not above 3 x {hi_975}");
+    assert!(honest < hi_999, "control NEES {honest} above {hi_999}");
+}

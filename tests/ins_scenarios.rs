@@ -89,11 +89,52 @@ fn gps_loss_dead_reckons_honestly() {
 }
 
 #[test]
-fn gps_back_with_50m_jump_resets_once() {
-    // GIVEN an aided filter that then dead-reckons for 20 s
-    let mut h = harness(3);
+fn gps_back_after_a_long_outage_resets_once_even_inside_the_gate() {
+    // GIVEN an aided filter that then dead-reckons for 20 s (longer than
+    // outage_reset_timeout_s = 7 s, EKF2 reset_timeout_max)
+    let mut h = harness(4);
     h.run(60.0, GpsMode::Normal, |_| {});
     h.run(20.0, GpsMode::Lost, |_| {});
+    let st = h.ins.status();
+    assert!(st.dead_reckoning && !st.hpos_valid);
+    let counter0 = st.reset_counter;
+    let sigma_dr = h.err_sigma().unwrap().1[0].xy().norm();
+    // WHEN the GPS comes back at the true position (so it would pass the gate)
+    let mut resets_seen = Vec::new();
+    let mut ratios = Vec::new();
+    h.run(10.0, GpsMode::Normal, |h| {
+        let st = h.ins.status();
+        if st.gps.reset {
+            resets_seen.push(h.t_s());
+            ratios.extend(st.gps.pos.iter().chain(st.gps.vel.iter()).map(|c| c.test_ratio));
+        }
+    });
+    // THEN the first usable fix (after min_healthy_s = 1 s of passing checks)
+    // was inside the gate (test ratios < 1) and still reset position and
+    // velocity, exactly once: counter +1, reason AidingTimeout
+    let st = h.ins.status();
+    assert_eq!(resets_seen.len(), 1, "resets at {resets_seen:?}");
+    assert!((resets_seen[0] - 81.0).abs() < 0.15, "reset at {}", resets_seen[0]);
+    assert!(ratios.iter().all(|r| *r < 1.0), "test ratios at the reset {ratios:?}");
+    assert_eq!(st.reset_counter, counter0.wrapping_add(1));
+    assert_eq!(st.last_reset_reason, Some(ResetReason::AidingTimeout));
+    // AND dead reckoning is over, the position valid, the fixes fused, the
+    // uncertainty back to the aided level
+    assert!(!st.dead_reckoning && st.hpos_valid);
+    assert_eq!(st.mode, InsMode::Aided);
+    assert!(st.gps.pos.iter().all(|c| c.fused));
+    let (e, s) = h.err_sigma().unwrap();
+    assert!(s[0].xy().norm() < 0.2 * sigma_dr, "sigma {} after, {sigma_dr} in dead reckoning", s[0].xy().norm());
+    assert!(e[0].norm() < 2.0, "error after recovery {}", e[0].norm());
+}
+
+#[test]
+fn gps_back_with_50m_jump_resets_once() {
+    // GIVEN an aided filter that then dead-reckons for 5 s (shorter than
+    // outage_reset_timeout_s, so only the gate decides)
+    let mut h = harness(3);
+    h.run(60.0, GpsMode::Normal, |_| {});
+    h.run(5.0, GpsMode::Lost, |_| {});
     let st = h.ins.status();
     assert!(st.dead_reckoning);
     let counter0 = st.reset_counter;
@@ -120,10 +161,13 @@ fn gps_back_with_50m_jump_resets_once() {
 
 #[test]
 fn gps_back_without_jump_is_fused_without_reset() {
-    // GIVEN a 20 s outage WHEN the GPS comes back consistent THEN it is fused, no reset
+    // GIVEN a 5.5 s outage (past EKF2_NOAID_TOUT; with the 1 s min_healthy_s the first
+    // usable fix comes 6.5 s after the last fused one, inside outage_reset_timeout_s = 7 s)
+    // WHEN the GPS comes back consistent THEN it is fused, no reset
     let mut h = harness(4);
     h.run(60.0, GpsMode::Normal, |_| {});
-    h.run(20.0, GpsMode::Lost, |_| {});
+    h.run(5.5, GpsMode::Lost, |_| {});
+    assert!(!h.ins.status().hpos_valid);
     let c0 = h.ins.status().reset_counter;
     h.run(5.0, GpsMode::Normal, |_| {});
     let st = h.ins.status();
@@ -267,13 +311,19 @@ mod e2e {
         let during = log.iter().find(|(t, _, _)| *t > 210.0).unwrap();
         assert_eq!(during.1.gps.fix_reject, Some(RejectReason::Quality(QualityFail::Jammed)));
         assert_eq!(during.1.jam_state, Some(ins_gps_sim::types::JamState::Degraded));
-        // GPS is fused again within min_healthy_s (1 s) of each window's end, without a reset
-        // (the receiver is honest, the drift is inside the gate),
-        for end in [130.0, 220.0] {
+        // GPS is used again within min_healthy_s (1 s) of each window's end; both windows
+        // are longer than outage_reset_timeout_s (7 s), so each ends with exactly one
+        // reset to GPS (EKF2 "GPS fusion timeout - reset to GPS"), although the receiver
+        // is honest and the drift inside the gate,
+        let resets: Vec<f64> = log.iter().filter(|(_, s, _)| s.gps.reset).map(|(t, _, _)| *t).collect();
+        assert_eq!(resets.len(), 2, "resets at {resets:?}");
+        for (end, r) in [130.0, 220.0].into_iter().zip(&resets) {
             let back = first(&|s| s.mode == InsMode::Aided, end).unwrap();
             assert!(back <= end + 1.15, "aided again at {back}");
+            assert!((end..=end + 1.15).contains(r), "reset at {r} after the window ending at {end}");
         }
-        assert_eq!(ins.status().reset_counter, 0);
+        assert_eq!(ins.status().reset_counter, 2);
+        assert_eq!(ins.status().last_reset_reason, Some(ins_gps_sim::ins::status::ResetReason::AidingTimeout));
         // and while dead reckoning the true error stayed within 3 sigma on every axis
         // (the errors vary slowly then: a few independent samples per window, so for a
         // consistent filter a 3-sigma excursion is a < 5 % event; the aided phases, with

@@ -283,6 +283,100 @@ pub struct SimConfig {
     /// by then as one batch (stamps stay exact; an event leaves at most this
     /// late). 0 = one wake-up per event.
     pub publish_batch_ms: f64,
+    /// The onboard navigation filter's settings (`ins.*` parameters), mapped
+    /// onto `ins::InsConfig` by `InsConfig::for_sim`.
+    pub ins: InsSettings,
+}
+
+/// Name of [`InsSettings::imu_spec`] for "the filter assumes the simulated IMU".
+pub const INS_IMU_SPEC_SIM: &str = "sim";
+/// Name of [`InsSettings::imu_spec`] for "the filter assumes `ins.imu.*`".
+pub const INS_IMU_SPEC_CUSTOM: &str = "custom";
+
+/// The user-facing settings of the onboard navigation filter (issue 3),
+/// SI units. Everything else of `ins::InsConfig` keeps its default.
+///
+/// The filter's *assumed* IMU (`imu_spec`) is separate from the simulated
+/// one, so a filter that believes a better (or worse) IMU than it has can be
+/// studied:
+/// - `"sim"` (default): exactly the simulated sensor's noise model;
+/// - a preset name or preset file (as `imu_preset`): that grade's model,
+///   converted at `imu_rate_hz`;
+/// - `"custom"`: the `imu_*` values below, the same on every axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InsSettings {
+    /// Error states: 15 (position, velocity, attitude, gyro and accel bias) or
+    /// 21 (plus gyro and accel scale factors).
+    pub states: u32,
+    /// The filter's assumed IMU: `"sim"`, a preset, or `"custom"`.
+    pub imu_spec: String,
+    /// `custom`: gyro white-noise density (angle random walk) \[rad/s/sqrt(Hz)\].
+    pub imu_gyro_noise_density: f64,
+    /// `custom`: accelerometer white-noise density (velocity random walk) \[m/s^2/sqrt(Hz)\].
+    pub imu_accel_noise_density: f64,
+    /// `custom`: gyro bias 1 sigma, at switch-on and Gauss-Markov steady state \[rad/s\].
+    pub imu_gyro_bias_std: f64,
+    /// `custom`: accelerometer bias 1 sigma \[m/s^2\].
+    pub imu_accel_bias_std: f64,
+    /// `custom`: bias correlation time \[s\]; 0 = random constant.
+    pub imu_bias_tau_s: f64,
+    /// Innovation gate \[sigma\] (EKF2_GPS_P_GATE / EKF2_GPS_V_GATE).
+    pub gate_sigma: f64,
+    /// Fuse the GPS velocity.
+    pub fuse_velocity: bool,
+    /// Fuse the GPS height.
+    pub fuse_vertical: bool,
+    /// Quality checks (PX4 EKF2_REQ_EPH, _EPV, _SACC, _NSATS); 0 = off.
+    pub req_eph_m: f64,
+    pub req_epv_m: f64,
+    pub req_sacc_m_s: f64,
+    pub req_nsats: u32,
+    /// Reject fixes whose receiver reports jamming.
+    pub reject_jammed: bool,
+    /// No horizontal position fused for this long -> dead reckoning \[s\].
+    pub dead_reckoning_timeout_s: f64,
+    /// ... -> horizontal position invalid (EKF2_NOAID_TOUT) \[s\].
+    pub noaid_timeout_s: f64,
+    /// Good fixes rejected by the gate for this long -> reset to GPS \[s\].
+    pub gate_reset_timeout_s: f64,
+    /// GPS back after an outage during which no horizontal position was
+    /// fused for longer than this -> reset position and velocity to GPS
+    /// (EKF2 `reset_timeout_max`, 7 s) \[s\].
+    pub outage_reset_timeout_s: f64,
+    /// Covariance propagation period \[s\]; 0 = every IMU sample.
+    pub cov_predict_period_s: f64,
+}
+
+impl Default for InsSettings {
+    /// The defaults of `ins::InsConfig`; the `custom` IMU values are the x500
+    /// SDF block of seed 000 at 250 Hz (`ins::config::FilterImuSpec::default`):
+    /// densities 4.36e-5 / sqrt(250) and 1.96e-4 / sqrt(250), bias sigma
+    /// `dynamic_bias_stddev * sqrt(tau / 2)` with tau = 400 s.
+    fn default() -> Self {
+        Self {
+            states: 15,
+            imu_spec: INS_IMU_SPEC_SIM.into(),
+            imu_gyro_noise_density: 4.36e-5 / 250f64.sqrt(),
+            imu_accel_noise_density: 1.96e-4 / 250f64.sqrt(),
+            imu_gyro_bias_std: 7.27e-6 * 200f64.sqrt(),
+            imu_accel_bias_std: 4.9e-5 * 200f64.sqrt(),
+            imu_bias_tau_s: 400.0,
+            gate_sigma: 5.0,
+            fuse_velocity: true,
+            fuse_vertical: true,
+            req_eph_m: 3.0,
+            req_epv_m: 5.0,
+            req_sacc_m_s: 0.5,
+            req_nsats: 6,
+            reject_jammed: true,
+            dead_reckoning_timeout_s: 1.0,
+            noaid_timeout_s: 5.0,
+            gate_reset_timeout_s: 7.0,
+            outage_reset_timeout_s: 7.0,
+            cov_predict_period_s: 0.0,
+        }
+    }
 }
 
 /// Outputs of the node's onboard INS (issue 3, "Outputs").
@@ -322,6 +416,7 @@ impl Default for SimConfig {
             truth: TruthConfig::default(),
             ins_outputs: InsOutputConfig::default(),
             publish_batch_ms: 4.0,
+            ins: InsSettings::default(),
         }
     }
 }

@@ -31,7 +31,9 @@ use std::sync::OnceLock;
 
 use super::presets::{self, PRESETS};
 use super::sdf::{self, GPS_RATE_RANGE_HZ, GPS_STD_RANGE, IMU_RATE_RANGE_HZ};
-use super::{FrameConvention, ImuSource, JamMode, NoiseParams, SimConfig, TruthSourceKind, VelocityFrame, VelocitySource};
+use super::{
+    FrameConvention, ImuSource, JamMode, NoiseParams, SimConfig, TruthSourceKind, VelocityFrame, VelocitySource, INS_IMU_SPEC_CUSTOM, INS_IMU_SPEC_SIM,
+};
 
 /// A parameter value, as ROS 2 types it.
 #[derive(Debug, Clone, PartialEq)]
@@ -132,6 +134,10 @@ pub enum Check {
     Float { lo: f64, hi: f64 },
     /// An integer in `[lo, hi]`.
     Int { lo: i64, hi: i64 },
+    /// One of these integers.
+    IntOneOf(&'static [i64]),
+    /// The filter's assumed IMU: `sim`, `custom`, a built-in preset or a preset file path.
+    FilterImu,
     /// One of these strings.
     OneOf(&'static [&'static str]),
     /// A ROS frame id.
@@ -269,6 +275,12 @@ impl Param {
         }
     }
 
+    /// Replace the value check (e.g. [`Check::IntOneOf`] on an integer).
+    pub fn with_check(mut self, check: Check) -> Self {
+        self.check = check;
+        self
+    }
+
     /// Mark as settable only at start-up.
     pub fn startup_only(mut self) -> Self {
         self.runtime = false;
@@ -282,6 +294,8 @@ impl Param {
             Check::Any => "true or false".into(),
             Check::Float { lo, hi } => format!("a finite number in [{}, {}]{unit}", fmt_bound(*lo), fmt_bound(*hi)),
             Check::Int { lo, hi } => format!("an integer in [{lo}, {hi}]{unit}"),
+            Check::IntOneOf(v) => format!("one of {}", v.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ")),
+            Check::FilterImu => format!("sim (the simulated IMU), custom (the ins.imu.* values), a built-in preset ({}) or the path of a preset YAML file", PRESETS.join(", ")),
             Check::OneOf(v) => format!("one of {}", v.join(", ")),
             Check::FrameId => "a ROS frame id: non-empty; letters, digits, '_' and '/'; not starting or ending with '/'".into(),
             Check::Preset => format!("a built-in preset ({}), the path of a preset YAML file, or empty (model from imu_sdf)", PRESETS.join(", ")),
@@ -308,6 +322,10 @@ impl Param {
             (Check::Any, _) | (Check::AnyString, _) => true,
             (Check::Float { lo, hi }, ParamValue::Double(x)) => x.is_finite() && *lo <= *x && *x <= *hi,
             (Check::Int { lo, hi }, ParamValue::Integer(x)) => lo <= x && x <= hi,
+            (Check::IntOneOf(opts), ParamValue::Integer(x)) => opts.contains(x),
+            (Check::FilterImu, ParamValue::String(s)) => {
+                s == INS_IMU_SPEC_SIM || s == INS_IMU_SPEC_CUSTOM || PRESETS.contains(&s.as_str()) || (presets::is_preset_path(s) && !s.ends_with(".sdf"))
+            }
             (Check::OneOf(opts), ParamValue::String(s)) => opts.contains(&s.as_str()),
             (Check::FrameId, ParamValue::String(s)) => valid_frame_id(s),
             (Check::Preset, ParamValue::String(s)) => s.is_empty() || PRESETS.contains(&s.as_str()) || (presets::is_preset_path(s) && !s.ends_with(".sdf")),
@@ -779,6 +797,181 @@ fn ins_params() -> Vec<Param> {
         )
         .startup_only(),
     ]
+    .into_iter()
+    .chain(ins_filter_params())
+    .collect()
+}
+
+/// Valid `ins.gps.*` timeouts [s] (as `ins::config::GpsAidingConfig::validate`).
+pub const INS_DR_TIMEOUT_RANGE_S: (f64, f64) = (0.05, 60.0);
+pub const INS_TIMEOUT_RANGE_S: (f64, f64) = (0.1, 3600.0);
+
+/// The onboard filter's settings (`ins.*`, [`super::InsSettings`]). The
+/// filter's structure (states, assumed IMU, covariance period) is fixed when
+/// it starts; the GPS-aiding settings are read at every fix and may change
+/// while running.
+fn ins_filter_params() -> Vec<Param> {
+    let custom = "; used when ins.imu_spec = custom";
+    vec![
+        Param::integer(
+            "ins.states",
+            "",
+            (15, 21),
+            "Error states of the filter: 15 (position, velocity, attitude, gyro and accel bias) or 21 (plus gyro and accel scale factors)",
+            |c| i64::from(c.ins.states),
+            |c, v| c.ins.states = v as u32,
+        )
+        .with_check(Check::IntOneOf(&[15, 21]))
+        .startup_only(),
+        Param::string(
+            "ins.imu_spec",
+            Check::FilterImu,
+            "The IMU the filter believes it has (its process noise): sim = the simulated sensor; a preset = that grade (converted at imu_rate_hz); custom = the ins.imu.* values. A filter that believes a better IMU than it has is over-confident",
+            |c| c.ins.imu_spec.clone(),
+            |c, v| {
+                if v != INS_IMU_SPEC_SIM && v != INS_IMU_SPEC_CUSTOM {
+                    presets::load(v, c.imu_rate_hz, Some(c.seed)).map_err(|e| e.to_string())?;
+                }
+                c.ins.imu_spec = v.into();
+                Ok(())
+            },
+        )
+        .startup_only(),
+        Param::double(
+            "ins.imu.gyro_noise_density",
+            "rad/s/sqrt(Hz)",
+            (0.0, 1.0),
+            format!("Assumed gyro white-noise density (angle random walk){custom}"),
+            |c| c.ins.imu_gyro_noise_density,
+            |c, v| c.ins.imu_gyro_noise_density = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.imu.accel_noise_density",
+            "m/s^2/sqrt(Hz)",
+            (0.0, 10.0),
+            format!("Assumed accelerometer white-noise density (velocity random walk){custom}"),
+            |c| c.ins.imu_accel_noise_density,
+            |c, v| c.ins.imu_accel_noise_density = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.imu.gyro_bias_std",
+            "rad/s",
+            (0.0, 1.0),
+            format!("Assumed gyro bias, 1 sigma at switch-on and Gauss-Markov steady state{custom}"),
+            |c| c.ins.imu_gyro_bias_std,
+            |c, v| c.ins.imu_gyro_bias_std = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.imu.accel_bias_std",
+            "m/s^2",
+            (0.0, 10.0),
+            format!("Assumed accelerometer bias, 1 sigma at switch-on and Gauss-Markov steady state{custom}"),
+            |c| c.ins.imu_accel_bias_std,
+            |c, v| c.ins.imu_accel_bias_std = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.imu.bias_tau_s",
+            "s",
+            (0.0, 1e7),
+            format!("Assumed bias correlation time, 0 = random constant{custom}"),
+            |c| c.ins.imu_bias_tau_s,
+            |c, v| c.ins.imu_bias_tau_s = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.cov_predict_period_s",
+            "s",
+            (0.0, 0.1),
+            "Covariance propagation period of the filter (the transition matrix is accumulated in between); 0 = every IMU sample",
+            |c| c.ins.cov_predict_period_s,
+            |c, v| c.ins.cov_predict_period_s = v,
+        )
+        .startup_only(),
+        Param::double(
+            "ins.gps.gate_sigma",
+            "sigma",
+            (0.5, 100.0),
+            "GPS innovation gate in standard deviations (EKF2_GPS_P_GATE, EKF2_GPS_V_GATE)",
+            |c| c.ins.gate_sigma,
+            |c, v| c.ins.gate_sigma = v,
+        ),
+        Param::boolean("ins.gps.fuse_velocity", "Fuse the GPS velocity", |c| c.ins.fuse_velocity, |c, v| c.ins.fuse_velocity = v),
+        Param::boolean("ins.gps.fuse_vertical", "Fuse the GPS height", |c| c.ins.fuse_vertical, |c, v| c.ins.fuse_vertical = v),
+        Param::double(
+            "ins.gps.req_eph_m",
+            "m",
+            (0.0, 1000.0),
+            "GPS quality check: largest horizontal accuracy eph used (EKF2_REQ_EPH); 0 = off",
+            |c| c.ins.req_eph_m,
+            |c, v| c.ins.req_eph_m = v,
+        ),
+        Param::double(
+            "ins.gps.req_epv_m",
+            "m",
+            (0.0, 1000.0),
+            "GPS quality check: largest vertical accuracy epv used (EKF2_REQ_EPV); 0 = off",
+            |c| c.ins.req_epv_m,
+            |c, v| c.ins.req_epv_m = v,
+        ),
+        Param::double(
+            "ins.gps.req_sacc_m_s",
+            "m/s",
+            (0.0, 100.0),
+            "GPS quality check: largest speed accuracy used (EKF2_REQ_SACC; the largest per-axis velocity std); 0 = off",
+            |c| c.ins.req_sacc_m_s,
+            |c, v| c.ins.req_sacc_m_s = v,
+        ),
+        Param::integer(
+            "ins.gps.req_nsats",
+            "satellites",
+            (0, 50),
+            "GPS quality check: fewest satellites used (EKF2_REQ_NSATS); 0 = off",
+            |c| i64::from(c.ins.req_nsats),
+            |c, v| c.ins.req_nsats = v.clamp(0, 50) as u32,
+        ),
+        Param::boolean(
+            "ins.gps.reject_jammed",
+            "GPS quality check: do not use fixes whose receiver reports jamming",
+            |c| c.ins.reject_jammed,
+            |c, v| c.ins.reject_jammed = v,
+        ),
+        Param::double(
+            "ins.gps.dead_reckoning_timeout_s",
+            "s",
+            INS_DR_TIMEOUT_RANGE_S,
+            "No GPS horizontal position fused for this long: dead reckoning (must not exceed ins.gps.noaid_timeout_s)",
+            |c| c.ins.dead_reckoning_timeout_s,
+            |c, v| c.ins.dead_reckoning_timeout_s = v,
+        ),
+        Param::double(
+            "ins.gps.noaid_timeout_s",
+            "s",
+            INS_TIMEOUT_RANGE_S,
+            "No GPS horizontal position fused for this long: horizontal position invalid, NaN position to PX4 (EKF2_NOAID_TOUT)",
+            |c| c.ins.noaid_timeout_s,
+            |c, v| c.ins.noaid_timeout_s = v,
+        ),
+        Param::double(
+            "ins.gps.gate_reset_timeout_s",
+            "s",
+            INS_TIMEOUT_RANGE_S,
+            "Good fixes rejected by the gate continuously for this long: reset position and velocity to GPS (EKF2 reset_timeout_max)",
+            |c| c.ins.gate_reset_timeout_s,
+            |c, v| c.ins.gate_reset_timeout_s = v,
+        ),
+        Param::double(
+            "ins.gps.outage_reset_timeout_s",
+            "s",
+            INS_TIMEOUT_RANGE_S,
+            "GPS back after an outage with no horizontal position fused for longer than this: reset position and velocity to the first good fix, one counted reset (EKF2 'GPS fusion timeout - reset to GPS', reset_timeout_max)",
+            |c| c.ins.outage_reset_timeout_s,
+            |c, v| c.ins.outage_reset_timeout_s = v,
+        ),
+    ]
 }
 
 #[derive(Clone, Copy)]
@@ -1047,8 +1240,9 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
-        // 11 general + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment) + 9 g-sensitivity + 15 truth + 3 INS outputs.
-        assert_eq!(n, 11 + 7 + 2 * 30 + 9 + 15 + 3);
+        // 12 general (with publish_batch_ms) + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment)
+        // + 9 g-sensitivity + 15 truth + 3 INS outputs + 20 INS filter (8 structure, 12 GPS aiding).
+        assert_eq!(n, 12 + 7 + 2 * 30 + 9 + 15 + 3 + 20);
     }
 
     #[test]

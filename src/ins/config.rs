@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ImuModelConfig, NoiseParams, SimConfig};
+use crate::config::{presets, ImuModelConfig, InsSettings, NoiseParams, SimConfig, INS_IMU_SPEC_CUSTOM, INS_IMU_SPEC_SIM};
 use crate::ins::state::StateSet;
 
 /// The IMU the filter believes it has: densities of the white noises and
@@ -126,6 +126,28 @@ impl FilterImuSpec {
         s
     }
 
+    /// The `custom` assumed IMU of the `ins.imu.*` settings: the same on
+    /// every axis; each bias starts with its Gauss-Markov steady-state
+    /// sigma; scale factors as [`FilterImuSpec::default`] (0.1 %, random
+    /// constants).
+    pub fn custom(s: &InsSettings) -> Self {
+        let d = Self::default();
+        let tau = s.imu_bias_tau_s;
+        // tau = 0: a random constant (no process noise, GM sigma unused).
+        let gm = |x: f64| if tau > 0.0 { x } else { 0.0 };
+        Self {
+            gyro_noise_density: [s.imu_gyro_noise_density; 3],
+            accel_noise_density: [s.imu_accel_noise_density; 3],
+            gyro_bias_init_std: [s.imu_gyro_bias_std; 3],
+            gyro_bias_gm_std: [gm(s.imu_gyro_bias_std); 3],
+            gyro_bias_tau_s: [tau; 3],
+            accel_bias_init_std: [s.imu_accel_bias_std; 3],
+            accel_bias_gm_std: [gm(s.imu_accel_bias_std); 3],
+            accel_bias_tau_s: [tau; 3],
+            ..d
+        }
+    }
+
     /// All zero (a perfect IMU).
     pub fn zero() -> Self {
         Self {
@@ -229,6 +251,12 @@ pub struct GpsAidingConfig {
     /// while the GPS was available -> reset to GPS (EKF2 resets after its
     /// `reset_timeout_max`, 7 s) \[s\].
     pub gate_reset_timeout_s: f64,
+    /// GPS comes back after an outage (no usable fix for longer than
+    /// `dead_reckoning_timeout_s`) during which no horizontal position was
+    /// fused for longer than this -> position and velocity are reset to the
+    /// first usable fix, whether or not it passes the gate (PX4 EKF2
+    /// `reset_timeout_max`, 7 s; see [`crate::ins::gps_aiding`]) \[s\].
+    pub outage_reset_timeout_s: f64,
 }
 
 impl Default for GpsAidingConfig {
@@ -250,11 +278,31 @@ impl Default for GpsAidingConfig {
             dead_reckoning_timeout_s: 1.0,
             noaid_timeout_s: 5.0,
             gate_reset_timeout_s: 7.0,
+            outage_reset_timeout_s: 7.0,
         }
     }
 }
 
 impl GpsAidingConfig {
+    /// This configuration with the user-facing `ins.gps.*` settings.
+    pub fn with_settings(&self, s: &InsSettings) -> GpsAidingConfig {
+        GpsAidingConfig {
+            gate_sigma: s.gate_sigma,
+            fuse_velocity: s.fuse_velocity,
+            fuse_vertical: s.fuse_vertical,
+            req_eph_m: s.req_eph_m,
+            req_epv_m: s.req_epv_m,
+            req_sacc_m_s: s.req_sacc_m_s,
+            req_nsats: s.req_nsats.min(u32::from(u8::MAX)) as u8,
+            reject_jammed: s.reject_jammed,
+            dead_reckoning_timeout_s: s.dead_reckoning_timeout_s,
+            noaid_timeout_s: s.noaid_timeout_s,
+            gate_reset_timeout_s: s.gate_reset_timeout_s,
+            outage_reset_timeout_s: s.outage_reset_timeout_s,
+            ..*self
+        }
+    }
+
     pub fn validate(&self, errs: &mut Vec<String>) {
         let mut range = |name: &str, x: f64, lo: f64, hi: f64| {
             if !x.is_finite() || x < lo || x > hi {
@@ -276,6 +324,7 @@ impl GpsAidingConfig {
         range("dead_reckoning_timeout_s", self.dead_reckoning_timeout_s, 0.05, 60.0);
         range("noaid_timeout_s", self.noaid_timeout_s, 0.1, 3600.0);
         range("gate_reset_timeout_s", self.gate_reset_timeout_s, 0.1, 3600.0);
+        range("outage_reset_timeout_s", self.outage_reset_timeout_s, 0.1, 3600.0);
         if self.noaid_timeout_s < self.dead_reckoning_timeout_s {
             errs.push(format!(
                 "ins.gps.noaid_timeout_s = {} must be >= ins.gps.dead_reckoning_timeout_s = {}",
@@ -423,9 +472,47 @@ impl InsConfig {
         c
     }
 
-    /// The default filter for a simulator configuration.
+    /// The filter for a simulator configuration: the defaults with the
+    /// user's `ins.*` settings ([`crate::config::InsSettings`]) applied and
+    /// the assumed IMU resolved. If the assumed IMU cannot be resolved (a
+    /// preset file that went away), falls back to the simulated IMU; use
+    /// [`InsConfig::try_for_sim`] to see why.
     pub fn for_sim(sim: &SimConfig) -> InsConfig {
-        InsConfig::default().resolved(sim)
+        InsConfig::try_for_sim(sim).unwrap_or_else(|_| {
+            let mut c = InsConfig::default();
+            c.apply_settings(&sim.ins);
+            c.imu_spec_from_sim = true;
+            c.resolved(sim)
+        })
+    }
+
+    /// [`InsConfig::for_sim`], with `Err` when `ins.imu_spec` names a preset
+    /// that cannot be loaded. Not validated (that is [`InsConfig::validate`],
+    /// done by `Ins::new`).
+    pub fn try_for_sim(sim: &SimConfig) -> Result<InsConfig, String> {
+        let mut c = InsConfig::default();
+        c.apply_settings(&sim.ins);
+        match sim.ins.imu_spec.as_str() {
+            INS_IMU_SPEC_SIM => c.imu_spec_from_sim = true,
+            INS_IMU_SPEC_CUSTOM => {
+                c.imu_spec_from_sim = false;
+                c.imu = FilterImuSpec::custom(&sim.ins);
+            }
+            preset => {
+                let rate = sim.imu_rate_hz;
+                let model = presets::preset_for_seed(preset, rate, sim.seed).map_err(|e| format!("ins.imu_spec: {e}"))?;
+                c.imu_spec_from_sim = false;
+                c.imu = FilterImuSpec::from_sim(&model, rate);
+            }
+        }
+        Ok(c.resolved(sim))
+    }
+
+    /// Copy the user-facing settings (all but the assumed IMU).
+    pub fn apply_settings(&mut self, s: &InsSettings) {
+        self.states = if s.states == 21 { StateSet::TwentyOne } else { StateSet::Fifteen };
+        self.cov_predict_period_s = s.cov_predict_period_s;
+        self.gps = self.gps.with_settings(s);
     }
 
     /// Check every field; `Err` lists each violation with its allowed range.
@@ -468,6 +555,43 @@ mod tests {
         assert_eq!(p.gps.gate_sigma, 3.0);
         assert_eq!(p.states, StateSet::TwentyOne);
         assert_eq!(p.gps.req_eph_m, 3.0);
+    }
+
+    #[test]
+    fn default_settings_give_the_default_filter() {
+        // The node's defaults must not change the filter the core tests pin.
+        let sim = SimConfig::default();
+        assert_eq!(InsConfig::try_for_sim(&sim).unwrap(), InsConfig::default().resolved(&sim));
+        // The `custom` defaults are the x500 spec.
+        let c = FilterImuSpec::custom(&InsSettings::default());
+        let d = FilterImuSpec::default();
+        for (a, b) in [(c.gyro_noise_density[0], d.gyro_noise_density[0]), (c.accel_noise_density[2], d.accel_noise_density[2])] {
+            assert!((a - b).abs() <= 1e-12 * b, "{a} vs {b}");
+        }
+        assert!((c.gyro_bias_gm_std[1] - d.gyro_bias_gm_std[1]).abs() <= 1e-12 * d.gyro_bias_gm_std[1]);
+        assert!((c.accel_bias_gm_std[0] - d.accel_bias_gm_std[0]).abs() <= 1e-12 * d.accel_bias_gm_std[0]);
+        assert_eq!(c.accel_bias_tau_s, d.accel_bias_tau_s);
+    }
+
+    #[test]
+    fn settings_map_onto_the_filter() {
+        let mut sim = SimConfig::default();
+        sim.ins.states = 21;
+        sim.ins.gate_sigma = 3.0;
+        sim.ins.fuse_velocity = false;
+        sim.ins.req_nsats = 8;
+        sim.ins.outage_reset_timeout_s = 4.0;
+        sim.ins.cov_predict_period_s = 0.01;
+        sim.ins.imu_spec = "navigation".into();
+        let c = InsConfig::try_for_sim(&sim).unwrap();
+        assert_eq!(c.states, StateSet::TwentyOne);
+        assert_eq!((c.gps.gate_sigma, c.gps.fuse_velocity, c.gps.req_nsats, c.gps.outage_reset_timeout_s), (3.0, false, 8, 4.0));
+        assert_eq!(c.cov_predict_period_s, 0.01);
+        // A navigation-grade spec is far quieter than the simulated x500.
+        let x500 = FilterImuSpec::from_sim(&sim.imu, sim.imu_rate_hz);
+        assert!(!c.imu_spec_from_sim && c.imu.accel_bias_init_std[0] < x500.accel_bias_gm_std[0]);
+        sim.ins.imu_spec = "no_such_grade".into();
+        assert!(InsConfig::try_for_sim(&sim).unwrap_err().contains("ins.imu_spec"));
     }
 
     #[test]

@@ -17,7 +17,7 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use crate::frames::q_from_euler;
 use crate::ins::align::{self, Aligner};
-use crate::ins::config::{ImuSampleModel, InsConfig};
+use crate::ins::config::{GpsAidingConfig, ImuSampleModel, InsConfig};
 use crate::ins::eskf::{self, ProcessModel, ProcessNoise, ScalarMeas, SystemBlocks};
 use crate::ins::gps_aiding::{self, AidingTimers, G_HPOS, G_VEL, G_VPOS, Meas3};
 use crate::ins::mechanization::{self, ImuIncrement, MechHistory, MechTerms, NavState, RateHistory, quat_from_rotvec};
@@ -437,8 +437,17 @@ impl<const N: usize> Engine<N> {
         if let Some(reason) = self.timers.decide(fix.t_ns, present, pass, &self.cfg.gps) {
             self.reset_to_fix(&mp, mv.as_ref(), reason);
             st.reset = true;
-            for c in st.pos.iter_mut().chain(st.vel.iter_mut()) {
-                if c.reject.is_none() {
+            // A gate-triggered reset marks every component as gated; a reset
+            // after a long outage marks only those that failed the gate.
+            let gated = |g: usize| reason != ResetReason::AidingTimeout || (present[g] && !pass[g]);
+            let (hpos, vpos, vel) = (gated(G_HPOS), gated(G_VPOS), gated(G_VEL));
+            for (i, c) in st.pos.iter_mut().enumerate() {
+                if c.reject.is_none() && if i < 2 { hpos } else { vpos } {
+                    c.reject = Some(RejectReason::Gate);
+                }
+            }
+            for c in st.vel.iter_mut() {
+                if c.reject.is_none() && vel {
                     c.reject = Some(RejectReason::Gate);
                 }
             }
@@ -845,6 +854,21 @@ impl Ins {
 
     pub fn config(&self) -> &InsConfig {
         dispatch!(&self.inner, e => &e.cfg)
+    }
+
+    /// Change the GPS-aiding settings while running (gate, quality checks,
+    /// which groups are fused, timeouts); they take effect at the next fix
+    /// (the timers keep running, measured against the new timeouts). The
+    /// lever arm keeps its start-up value. `Err` (and nothing changes) if
+    /// the result does not validate.
+    pub fn set_gps_aiding(&mut self, gps: &GpsAidingConfig) -> Result<(), InsError> {
+        let mut c = *self.config();
+        let lever = c.gps.lever_arm_b;
+        c.gps = *gps;
+        c.gps.lever_arm_b = lever;
+        c.validate().map_err(InsError::Config)?;
+        dispatch!(&mut self.inner, e => e.cfg.gps = c.gps);
+        Ok(())
     }
 
     pub fn is_initialised(&self) -> bool {

@@ -40,6 +40,24 @@
 //!   than the dead-reckoning timeout) is fused if it passes the gate; if any
 //!   group fails the gate, position and velocity are **reset** to the fix
 //!   (covariance from the fix, cross-covariances zeroed).
+//! - Recovery after a long outage: if no horizontal position was fused for
+//!   longer than `outage_reset_timeout_s` (default 7 s), the first usable fix
+//!   after the outage **resets** position and velocity to GPS even when it
+//!   would pass the gate ([`ResetReason::AidingTimeout`]). This is PX4 EKF2's
+//!   policy (ECL `EKF/control.cpp`, `controlGpsFusion`, PX4 v1.8-v1.13: when
+//!   GPS is in use and horizontal position and velocity fusion have both
+//!   timed out for `reset_timeout_max` = 7 s, `resetVelocity()` and
+//!   `resetPosition()`, "GPS fusion timeout - reset to GPS"). Newer EKF2
+//!   (`aid_sources/gnss/gps_control.cpp`) stops GNSS fusion after
+//!   `reset_timeout_max` without data and restarts it by fusing when the
+//!   test ratios are below 1, resetting otherwise; with an honest covariance
+//!   after a long outage that restart fuses without a reset, which hides the
+//!   event from PX4 (no `reset_counter` step although the solution may jump
+//!   by metres), so we keep the explicit reset. Any outage longer than 7 s
+//!   is also longer than EKF2_NOAID_TOUT (5 s): by default, every outage that
+//!   made the horizontal position invalid for 2 s or more ends with one
+//!   counted reset. Set `outage_reset_timeout_s` to `noaid_timeout_s` to reset
+//!   after every outage that invalidated the position.
 //! - While GPS is available (no outage), a fix failing the gate is
 //!   **rejected** (a spoofed jump is not followed). If good fixes keep failing
 //!   continuously for `gate_reset_timeout_s` (default 7 s, EKF2's
@@ -249,7 +267,10 @@ impl AidingTimers {
                 self.reject_since_ns[g] = None;
             }
         }
-        let reason = if !any_fail {
+        let long_outage = outage && self.since_hpos_fused_s(now).is_some_and(|s| s > cfg.outage_reset_timeout_s);
+        let reason = if long_outage {
+            Some(ResetReason::AidingTimeout)
+        } else if !any_fail {
             None
         } else if outage && dead_reckoning {
             Some(ResetReason::RecoveryAfterOutage)
@@ -342,5 +363,33 @@ mod tests {
         // After an outage a passing fix is fused normally.
         t.last_hpos_fused_ns = Some(s(20.2));
         assert_eq!(t.decide(s(25.0), all, all, &c), None);
+    }
+
+    #[test]
+    fn a_long_outage_ends_with_one_reset_even_inside_the_gate() {
+        // GIVEN a filter that last fused at 10 s, then no usable fix (jammed)
+        let c = GpsAidingConfig::default();
+        let s = |x: f64| (x * 1e9) as TimeNs;
+        let all = [true; 3];
+        let fresh = || AidingTimers { last_hpos_fused_ns: Some(s(10.0)), last_usable_ns: Some(s(10.0)), ..Default::default() };
+        // WHEN GPS comes back after 6.9 s (shorter than outage_reset_timeout_s) inside the gate
+        // THEN it is fused, no reset
+        assert_eq!(fresh().decide(s(16.9), all, all, &c), None);
+        // WHEN it comes back after 7.1 s inside the gate
+        // THEN position and velocity are reset once, and the next fix is fused normally
+        let mut t = fresh();
+        assert_eq!(t.decide(s(17.1), all, all, &c), Some(ResetReason::AidingTimeout));
+        assert_eq!(t.decide(s(17.2), all, all, &c), None);
+        assert_eq!(t.decide(s(17.3), all, [false, true, true], &c), None);
+        // AND fixes that were usable but gate-rejected (no outage) are not an
+        // outage: they follow the persistent-rejection rule.
+        let mut t = fresh();
+        for k in 1..=71 {
+            let r = t.decide(s(10.0 + 0.1 * k as f64), all, [false, true, true], &c);
+            assert_ne!(r, Some(ResetReason::AidingTimeout), "k={k}");
+        }
+        // A shorter configured timeout applies.
+        let c2 = GpsAidingConfig { outage_reset_timeout_s: 3.0, ..c };
+        assert_eq!(fresh().decide(s(13.5), all, all, &c2), Some(ResetReason::AidingTimeout));
     }
 }

@@ -161,6 +161,11 @@ pub enum ResetReason {
     RecoveryAfterOutage,
     /// Good fixes failed the gate continuously for `gate_reset_timeout_s`.
     PersistentRejection,
+    /// First good fix after an outage in which no horizontal position was
+    /// fused for longer than `outage_reset_timeout_s`: position and velocity
+    /// are reset to the fix even if it would pass the gate (PX4 EKF2 "GPS
+    /// fusion timeout - reset to GPS").
+    AidingTimeout,
     /// The filter was initialised again after a restart (IMU gap longer than
     /// `max_imu_gap_s`, or a numerical fault): the whole state jumped.
     Reinitialised,

@@ -321,12 +321,13 @@ pub const DIAG_PERIOD_S: f64 = 1.0;
 /// to the onboard [`Ins`] and publishes its solution on the scenario-time
 /// grid of `odom_rate_hz` (after the IMU sample that reaches each slot).
 ///
-/// The filter is configured once at start ([`InsConfig::for_sim`], initial
+/// The filter is configured once at start ([`InsConfig::try_for_sim`], initial
 /// heading std = `ins_heading_error_deg`); while it is not initialised, every
 /// IMU sample refreshes the heading hint: the true heading plus one error
 /// drawn from the seed ([`align::heading_hint_from_truth`]), so the hint
 /// follows the vehicle until the filter starts and its error is fixed.
-/// `px4_timestamp_zero` and `odom_rate_hz` are read live.
+/// `px4_timestamp_zero`, `odom_rate_hz` and the `ins.gps.*` settings
+/// ([`Ins::set_gps_aiding`]) are read live.
 pub async fn estimator_task(
     mut rx: mpsc::Receiver<EventBatch>,
     pubs: InsPublishers,
@@ -337,7 +338,10 @@ pub async fn estimator_task(
 ) -> EstimatorStats {
     let mut stats = EstimatorStats::default();
     let cfg = cfg_rx.borrow_and_update().clone();
-    let mut ins_cfg = InsConfig::for_sim(&cfg);
+    let mut ins_cfg = InsConfig::try_for_sim(&cfg).unwrap_or_else(|e| {
+        tracing::error!("{e}; the filter assumes the simulated IMU");
+        InsConfig::for_sim(&cfg)
+    });
     ins_cfg.init.heading_std_rad = cfg.ins_outputs.heading_error_deg.to_radians();
     let gyro_var = ins_out::gyro_rate_variance(&ins_cfg.imu, cfg.imu_rate_hz);
     let mut ins = match Ins::new(ins_cfg) {
@@ -348,6 +352,7 @@ pub async fn estimator_task(
         }
     };
     let mut out = cfg.ins_outputs;
+    let mut settings = cfg.ins.clone();
     let mut frames = cfg.frames.clone();
     let heading_std = ins_cfg.init.heading_std_rad;
     let seed = cfg.seed;
@@ -361,6 +366,17 @@ pub async fn estimator_task(
             let c = cfg_rx.borrow_and_update();
             out = c.ins_outputs;
             frames = c.frames.clone();
+            if c.ins != settings {
+                settings = c.ins.clone();
+                if let Some(ins) = ins.as_mut() {
+                    // Only the GPS-aiding settings are live (the registry
+                    // refuses run-time changes of the others).
+                    let gps = ins.config().gps.with_settings(&settings);
+                    if let Err(e) = ins.set_gps_aiding(&gps) {
+                        tracing::error!("INS kept its GPS-aiding settings: {e}");
+                    }
+                }
+            }
         }
         let Some(ins) = ins.as_mut() else { continue };
         for ev in batch {
