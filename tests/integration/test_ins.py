@@ -3,7 +3,7 @@ VehicleOdometry wire format through an independent decoder (Cyclone DDS with
 hand-written IDL), and GPS jamming seen on /diagnostics and ins/status.
 
 One dedicated node (default scenario drone_flight, x500 IMU at 250 Hz, seed 7)
-on its own ROS domain serves this module; the jamming test runs last.
+on its own ROS domain serves this module; the jamming tests run last.
 
 Statistical bounds on time series of a filter's errors cannot assume
 independent samples (the errors are strongly correlated in time). They use
@@ -220,10 +220,14 @@ def test_jamming_raises_dead_reckoning_then_invalid_position_and_recovery(ins):
     last_px4 = ins["px4"].latest()
     assert all(math.isnan(p) for p in last_px4.position) and last_px4.quality == 0, last_px4
 
-    # Dead reckon for 12 s in all; the covariance grows.
+    # Dead reckon for 12 s in all (longer than ins.gps.outage_reset_timeout_s,
+    # 7 s by default); the covariance grows, and the error grows with it: the
+    # true error stays inside 4 sigma (Markov bound as above).
     time.sleep(max(0.0, 12.0 - (time.monotonic() - t_jam)))
     during = status.latest()
     assert during.dead_reckoning and during.position_std[0] > std_dr_start, (std_dr_start, during.position_std)
+    check_error_within_sigma(ins, time.monotonic() - 3.0)
+    px4_reset0 = ins["px4"].latest().reset_counter
 
     t_on = time.monotonic()
     probe.set_ok("SIM_GPS_JAM", False)
@@ -233,9 +237,82 @@ def test_jamming_raises_dead_reckoning_then_invalid_position_and_recovery(ins):
     assert ok.msg.jamming_state == 0
     d = diags.wait_for(lambda m: diag(m)[0] == 0, 3.0, since=t_on)
     assert d is not None, "diagnostics not back to OK"
-    # Every reset counts once; 12 s of x500 dead reckoning may or may not
-    # need one, but the counter never goes back and moves at most once.
-    after = status.latest().reset_counter
-    assert after - reset0 in (0, 1), (reset0, after)
-    print(f"reset counter {reset0} -> {after}; DR raised after {g.t_mono - t_jam:.2f} s, ERROR after {e.t_mono - t_jam:.2f} s, "
-          f"recovered {ok.t_mono - t_on:.2f} s after unjam; pos std N {std_dr_start:.2f} -> {during.position_std[0]:.2f} m")
+    # The outage was longer than ins.gps.outage_reset_timeout_s (7 s, EKF2
+    # reset_timeout_max): the recovery reset position and velocity to GPS,
+    # counted exactly once on ins/status and on the PX4 odometry.
+    after, px4_after = check_one_reset(ins, t_on, reset0, px4_reset0)
+    print(f"reset counter {reset0} -> {after} (PX4 {px4_reset0} -> {px4_after}); DR raised after {g.t_mono - t_jam:.2f} s, "
+          f"ERROR after {e.t_mono - t_jam:.2f} s, recovered {ok.t_mono - t_on:.2f} s after unjam; "
+          f"pos std N {std_dr_start:.2f} -> {during.position_std[0]:.2f} m")
+
+
+def check_error_within_sigma(ins, t0):
+    """ins/odometry against truth/odometry (paired by stamp) since t0: at most
+    5 % of the position samples beyond 4 sigma (Markov bound, module doc)."""
+    probe = ins["probe"]
+    est = {stamp_ns(r.msg): r.msg for r in probe.recorders["/ins/odometry"].since(t0)}
+    tru = {stamp_ns(r.msg): r.msg for r in probe.recorders["/truth/odometry"].since(t0)}
+    common = sorted(set(est) & set(tru))
+    assert len(common) >= 50, f"{len(common)} paired samples"
+    z = []
+    for k in common:
+        c = est[k].pose.covariance
+        pe, pt = est[k].pose.pose.position, tru[k].pose.pose.position
+        z += [(a - b) / math.sqrt(c[i * 7]) for i, (a, b) in enumerate(((pe.x, pt.x), (pe.y, pt.y), (pe.z, pt.z)))]
+    assert fraction_beyond(z) <= MAX_FRACTION_BEYOND, f"{fraction_beyond(z):.3f} of position errors beyond 4 sigma"
+
+
+def check_one_reset(ins, t_on, reset0, px4_reset0, settle_s=3.0):
+    """After unjamming at t_on: the reset counter of ins/status and of the PX4
+    odometry both step by exactly one, never back, and stay there for
+    settle_s more seconds; the status sample with the new count is no longer
+    dead reckoning. Returns the final counters."""
+    status, px4 = ins["status"], ins["px4"]
+    r = status.wait_for(lambda m: m.reset_counter != reset0, 3.0, since=t_on)
+    assert r is not None, f"no reset after the outage (counter stays {reset0})"
+    assert not r.msg.dead_reckoning and r.msg.horizontal_position_valid, r.msg
+    time.sleep(settle_s)
+    seen = [g.msg.reset_counter for g in status.since(t_on)]
+    seen_px4 = [g.msg.reset_counter for g in px4.since(t_on)]
+    for name, vals, c0 in (("ins/status", seen, reset0), ("VehicleOdometry", seen_px4, px4_reset0)):
+        assert vals, f"no {name} samples"
+        assert all((b - a) % 256 in (0, 1) for a, b in zip([c0] + vals, vals)), f"{name} counter {c0} -> {vals}"
+        assert (vals[-1] - c0) % 256 == 1, f"{name} reset counter {c0} -> {vals[-1]}, expected exactly one reset"
+    return seen[-1], seen_px4[-1]
+
+
+def test_short_outage_timeouts_set_live_give_one_reset(ins):
+    """The ins.gps.* timeouts are live: with dead reckoning after 0.5 s, the
+    position invalid after 1 s and a reset after 2 s without fusion, a 3.5 s
+    jam raises dead reckoning, grows the covariance, and ends with exactly one
+    counted reset (ins/status and PX4 reset_counter)."""
+    wait_converged(ins)
+    probe, status = ins["probe"], ins["status"]
+    names = ["ins.gps.dead_reckoning_timeout_s", "ins.gps.noaid_timeout_s", "ins.gps.outage_reset_timeout_s"]
+    saved = probe.get_params(names)
+    try:
+        for n, v in zip(names, (0.5, 1.0, 2.0)):
+            probe.set_ok(n, v)
+        time.sleep(0.5)
+        before = status.latest()
+        assert before.mode == 2 and not before.dead_reckoning, before
+        reset0, px4_reset0 = before.reset_counter, ins["px4"].latest().reset_counter
+        t_jam = time.monotonic()
+        probe.set_ok("SIM_GPS_JAM", True)
+        g = status.wait_for(lambda m: m.dead_reckoning, 0.5 + 1.0, since=t_jam)
+        assert g is not None, "ins/status did not raise dead_reckoning within the 0.5 s timeout + 1 s"
+        inv = status.wait_for(lambda m: not m.horizontal_position_valid, 1.0 + 1.0, since=t_jam)
+        assert inv is not None, "position not invalidated within the 1 s timeout + 1 s"
+        time.sleep(max(0.0, 3.5 - (time.monotonic() - t_jam)))
+        during = status.latest()
+        assert during.dead_reckoning and during.position_std[0] > g.msg.position_std[0], (g.msg.position_std, during.position_std)
+        assert during.reset_counter == reset0
+        t_on = time.monotonic()
+        probe.set_ok("SIM_GPS_JAM", False)
+        after, px4_after = check_one_reset(ins, t_on, reset0, px4_reset0)
+        print(f"short timeouts: reset counter {reset0} -> {after} (PX4 {px4_reset0} -> {px4_after}); "
+              f"pos std N {g.msg.position_std[0]:.2f} -> {during.position_std[0]:.2f} m")
+    finally:
+        probe.set_ok("SIM_GPS_JAM", False)
+        results = probe.set_params_raw(list(saved.items()))
+        assert all(r.successful for r in results), [r.reason for r in results]
