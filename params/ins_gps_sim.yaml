@@ -68,3 +68,34 @@
     gps_frame_id: gps_link
     world_frame_id: map       # ENU world frame of truth/odometry and ins/odometry
     base_frame_id: base_link  # FLU body frame (child_frame_id)
+
+    # --- pacing --------------------------------------------------------------
+    publish_batch_ms: 4.0     # [0, 20] ms; wake at most once per this period, publish every sample due
+                              # (stamps exact, a sample leaves at most this late); 0 = one wake-up per sample
+
+    # --- onboard INS filter (ins.*) --------------------------------------------
+    ins:
+      states: 15              # [start-up] 15 | 21 (adds gyro and accel scale factors)
+      imu_spec: sim           # [start-up] the IMU the filter believes it has: sim (the simulated one) |
+                              # a preset (x500, consumer, tactical, navigation, adis16495, or a preset file) |
+                              # custom (the ins.imu.* values below, same on every axis)
+      cov_predict_period_s: 0.0   # [start-up] [0, 0.1] s, covariance propagation period; 0 = every sample
+      # imu:                  # [start-up] used with imu_spec: custom (defaults: x500 at 250 Hz)
+      #   gyro_noise_density: 2.7575e-6    # rad/s/sqrt(Hz)
+      #   accel_noise_density: 1.2396e-5   # m/s^2/sqrt(Hz)
+      #   gyro_bias_std: 1.0281e-4         # rad/s, switch-on and Gauss-Markov steady state
+      #   accel_bias_std: 6.9296e-4        # m/s^2
+      #   bias_tau_s: 400.0                # s, 0 = random constant
+      gps:
+        gate_sigma: 5.0       # [0.5, 100] innovation gate (EKF2_GPS_P_GATE / _V_GATE)
+        fuse_velocity: true
+        fuse_vertical: true
+        req_eph_m: 3.0        # [0, 1000] m (EKF2_REQ_EPH); 0 = off
+        req_epv_m: 5.0        # [0, 1000] m (EKF2_REQ_EPV)
+        req_sacc_m_s: 0.5     # [0, 100] m/s (EKF2_REQ_SACC)
+        req_nsats: 6          # [0, 50] (EKF2_REQ_NSATS)
+        reject_jammed: true
+        dead_reckoning_timeout_s: 1.0   # [0.05, 60] s without fused position -> dead reckoning
+        noaid_timeout_s: 5.0            # [0.1, 3600] s -> horizontal position invalid (EKF2_NOAID_TOUT)
+        gate_reset_timeout_s: 7.0       # [0.1, 3600] s of gate rejections -> reset to GPS
+        outage_reset_timeout_s: 7.0     # [0.1, 3600] s without fused position, then GPS back -> one reset

@@ -1,8 +1,8 @@
 //! The node's tasks.
 //!
 //! ```text
-//!  parameter set-action ──watch<SimConfig>──► simulation task ──mpsc(bounded)──► publish task ──► DDS
-//!                                             (owns Simulator,  └─mpsc(bounded)──► estimator task ──► DDS
+//!  parameter set-action ──watch<SimConfig>──► simulation task ──mpsc<EventBatch>──► publish task ──► DDS
+//!                                             (owns Simulator,  └─mpsc<EventBatch>──► estimator task ──► DDS
 //!                                              its RNG, pacing)
 //! ```
 //!
@@ -10,8 +10,12 @@
 //!   paces events against a monotonic clock with absolute deadlines
 //!   (`start + scenario time`, so the rate never drifts), applies a new
 //!   configuration before the next sample whenever the watch channel has one,
-//!   and hands every event to its sinks. A full sink applies back-pressure;
-//!   a late task catches up by emitting the overdue events back to back.
+//!   and hands the events to its sinks in batches: it wakes at most once per
+//!   `publish_batch_ms` and sends every event due by then as one channel
+//!   message per sink (wake-ups and thread hand-offs, not the computation,
+//!   are the node's main CPU cost at 1 kHz). A full sink applies
+//!   back-pressure; a late task catches up in batches of at most
+//!   [`MAX_BATCH_EVENTS`].
 //! - The **publish task** turns events into ROS messages ([`super::convert`])
 //!   and publishes them.
 //! - The **estimator task** ([`estimator_task`]) is another bounded sink of
