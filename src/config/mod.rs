@@ -279,7 +279,7 @@ pub struct SimConfig {
     /// `px4_timestamp_zero`, `ins_heading_error_deg`).
     pub ins_outputs: InsOutputConfig,
     /// Pacing of the node's simulation task (parameter `publish_batch_ms`)
-    /// [ms]: it wakes at most once per this period and emits every event due
+    /// \[ms\]: it wakes at most once per this period and emits every event due
     /// by then as one batch (stamps stay exact; an event leaves at most this
     /// late). 0 = one wake-up per event.
     pub publish_batch_ms: f64,

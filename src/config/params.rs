@@ -645,7 +645,7 @@ fn set_sdf(cfg: &mut SimConfig, path: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// Valid `publish_batch_ms` [ms]: up to 20 ms of added latency (PX4 EKF2
+/// Valid `publish_batch_ms` \[ms\]: up to 20 ms of added latency (PX4 EKF2
 /// compensates a fixed delay with `EKF2_EV_DELAY`).
 pub const PUBLISH_BATCH_RANGE_MS: (f64, f64) = (0.0, 20.0);
 
@@ -802,7 +802,7 @@ fn ins_params() -> Vec<Param> {
     .collect()
 }
 
-/// Valid `ins.gps.*` timeouts [s] (as `ins::config::GpsAidingConfig::validate`).
+/// Valid `ins.gps.*` timeouts \[s\] (as `ins::config::GpsAidingConfig::validate`).
 pub const INS_DR_TIMEOUT_RANGE_S: (f64, f64) = (0.05, 60.0);
 pub const INS_TIMEOUT_RANGE_S: (f64, f64) = (0.1, 3600.0);
 
