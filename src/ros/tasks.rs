@@ -92,8 +92,8 @@ impl Sinks {
         let n = self.senders.len();
         let mut batch = Some(batch);
         for (i, s) in self.senders.iter().enumerate() {
-            let b = if i + 1 == n { batch.take().unwrap_or_default() } else { batch.as_ref().map(|b| b.clone()).unwrap_or_default() };
-            if s.send(b).await.is_err() {
+            let b = if i + 1 == n { batch.take() } else { batch.clone() };
+            if s.send(b.unwrap_or_default()).await.is_err() {
                 closed.push(i);
             }
         }
