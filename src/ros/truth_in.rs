@@ -26,7 +26,7 @@ use tokio::sync::{mpsc, watch, Notify};
 use super::clock::RosClock;
 use super::convert;
 use super::msgs::{DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Odometry, Time};
-use super::tasks::{apply_config, Sinks};
+use super::tasks::{apply_config, EventBatch, Sinks, MAX_BATCH_EVENTS};
 use crate::config::SimConfig;
 use crate::sim::engine::{Poll, Simulator};
 use crate::sim::follow::{Accepted, FollowHandle, FollowStatus, Stream, TruthFault};
@@ -176,16 +176,22 @@ fn follow_truth_rate(sim: &mut Simulator, handle: &FollowHandle) {
 pub async fn follow_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<SimConfig>, handle: FollowHandle, wake: Arc<Notify>, mut sinks: Sinks) {
     let mut cfg_open = true;
     let mut since_yield = 0u32;
+    // Events ready now go out as one batch (one channel message per sink),
+    // sent when the truth runs out (Pending) or the batch is full.
+    let mut events = EventBatch::new();
     loop {
         if cfg_open && cfg_rx.has_changed().unwrap_or(false) {
             apply_follow_config(&mut sim, &mut cfg_rx, &handle);
         }
-        match sim.poll() {
+        let polled = sim.poll();
+        let flush = !events.is_empty() && (events.len() >= MAX_BATCH_EVENTS || matches!(polled, Poll::Pending { .. }));
+        if flush && !sinks.send_batch(std::mem::take(&mut events)).await {
+            return;
+        }
+        match polled {
             Poll::Event(Ok(ev)) => {
                 since_yield = 0;
-                if !sinks.send(ev).await {
-                    return;
-                }
+                events.push(ev);
             }
             // Truth that failed the engine's finiteness check: dropped and counted.
             Poll::Event(Err(e)) => {
