@@ -15,7 +15,6 @@
 
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
-use crate::frames::q_from_euler;
 use crate::ins::align::{self, Aligner};
 use crate::ins::config::{ImuSampleModel, InsConfig};
 use crate::ins::eskf::{self, ProcessModel, ProcessNoise, ScalarMeas, SystemBlocks};
@@ -80,6 +79,18 @@ fn gm_variance_at(init: f64, gm: f64, tau: f64, t: f64) -> f64 {
     }
 }
 
+/// A window whose gyro-integrated rotation exceeds this counts as motion for
+/// the levelling \[rad\] (0.6 deg; gyro noise of any grade integrates to far
+/// less over seconds, a turning vehicle to far more).
+pub const STILL_ROTATION_RAD: f64 = 0.01;
+
+/// Horizontal GPS speed above which a window counts as motion \[m/s\]: 5
+/// times the fixes' horizontal velocity sigma (a still vehicle's speed is
+/// Rayleigh-distributed, P(> 5 sigma) = 4e-6 per fix), at least 0.5 m/s.
+pub fn still_speed_m_s(vel_std_h: f64) -> f64 {
+    (5.0 * vel_std_h).max(0.5)
+}
+
 /// The filter of size `N` (15 or 21).
 #[derive(Debug, Clone)]
 struct Engine<const N: usize> {
@@ -100,8 +111,8 @@ struct Engine<const N: usize> {
     acc_q: ProcessNoise,
     acc_dt: f64,
     initialised: bool,
+    /// Levelling windows, gyro integration and the heading hint.
     aligner: Aligner,
-    heading_hint: Option<f64>,
     timers: AidingTimers,
     counters: InsCounters,
     reset_counter: u8,
@@ -136,7 +147,6 @@ impl<const N: usize> Engine<N> {
             acc_dt: 0.0,
             initialised: false,
             aligner: Aligner::default(),
-            heading_hint: None,
             timers: AidingTimers::default(),
             counters: InsCounters::default(),
             reset_counter: 0,
@@ -153,13 +163,14 @@ impl<const N: usize> Engine<N> {
     /// Back to alignment, keeping counters and the reset counter; the current
     /// heading becomes the hint for the next initialisation.
     fn restart(&mut self) {
-        if self.initialised && self.nav.is_finite() {
-            self.heading_hint = Some(crate::frames::euler_from_q(&self.nav.q_nb).2);
-        }
+        let hint = (self.initialised && self.nav.is_finite()).then(|| crate::frames::euler_from_q(&self.nav.q_nb).2);
         self.initialised = false;
         self.hist.reset();
         self.prev2 = None;
         self.aligner.reset();
+        if let Some(yaw) = hint {
+            self.aligner.set_hint(yaw);
+        }
         self.clear_accumulated();
         self.err = ImuErrors::default();
         self.p = Covariance::<N>::zeros();
@@ -323,7 +334,15 @@ impl<const N: usize> Engine<N> {
             }
         };
         match gps_aiding::check_fix(fix, &self.cfg.gps) {
-            Ok(()) => {}
+            Ok(()) => {
+                // Before initialisation every good velocity feeds the in-motion levelling.
+                if !self.initialised && self.cfg.gps.fuse_velocity {
+                    if let Some(v) = fix.v_ned {
+                        let std = fix.vel_std_ned.map(|s| s.max(self.cfg.gps.vel_noise_floor_m_s));
+                        self.aligner.add_gps(fix.t_ns, &v, &std);
+                    }
+                }
+            }
             Err(r) => {
                 match r {
                     RejectReason::NoFix => self.counters.gps_no_fix += 1,
@@ -620,21 +639,75 @@ impl<const N: usize> Engine<N> {
     }
 
     /// Initialise from a good fix after levelling. Returns false if not yet aligned.
+    ///
+    /// Levelling (see [`crate::ins::align`]): `C_n_b0 m = r` with `m` the mean
+    /// specific force of the last complete window in its first body frame and
+    /// `r = a_n + (2 w_ie + w_en) x v - g_n`. Which `a_n`:
+    /// - the GPS velocity slope over the window when the window had at least
+    ///   2 GPS velocities and the vehicle was seen to move: turned by more
+    ///   than [`STILL_ROTATION_RAD`], a horizontal speed above
+    ///   [`still_speed_m_s`], or a slope significant at 99.9 % (chi-square,
+    ///   2 dof, 13.8). Its covariance enters the tilt (`sigma_a / g` per axis,
+    ///   0.33 deg with 0.06 m/s fixes at 10 Hz over 1 s);
+    /// - zero otherwise (a vehicle at rest: today's static levelling, whose
+    ///   error is the accelerometer's, ~1e-6 rad for the x500 IMU; using the
+    ///   noisy slope there would claim and make a tilt error 3000 times larger);
+    /// - without GPS velocity: zero, and if the IMU shows motion (turned, or
+    ///   `||m| - g|` above what bias and noise explain) the horizontal
+    ///   acceleration a level turn would need, `a^2 = |m|^2 - g^2`, is added
+    ///   as variance `a^2 / g^2` per tilt axis (honest for level turns and
+    ///   accelerations, which is what a vehicle that cannot be levelled at rest
+    ///   is most likely doing; a rough bound otherwise).
     fn initialise(&mut self, fix: &GpsFix) -> bool {
         let Some(mean) = self.aligner.mean() else { return false };
-        let Some((roll, pitch)) = align::level(&mean.f_b) else { return false };
         let Some(prev) = self.prev else { return false };
-        let yaw = self.heading_hint.unwrap_or(self.cfg.init.heading_rad);
-        let v = fix.v_ned.filter(|_| self.cfg.gps.fuse_velocity).unwrap_or_else(Vector3::zeros);
-        // In-motion levelling: the vehicle is assumed unaccelerated over the
-        // window, but the Coriolis and transport-rate terms of its velocity are known.
+        let t0 = prev.t_ns;
+        let q_a_now = self.aligner.attitude();
+        let (yaw, q_a_bh, t_hint) = self.aligner.hint().unwrap_or((self.cfg.init.heading_rad, q_a_now, t0));
+        let use_vel = self.cfg.gps.fuse_velocity;
+        let v = fix.v_ned.filter(|_| use_vel).unwrap_or_else(Vector3::zeros);
         let w_ie = crate::earth::omega_ie_ned(fix.pos.lat_rad);
         let w_en = crate::earth::omega_en_ned(&fix.pos, &v);
-        let f_n_expected = (2.0 * w_ie + w_en).cross(&v) - crate::earth::gravity_ned(&fix.pos);
-        let q = align::compensate_motion(&q_from_euler(roll, pitch, yaw), &f_n_expected);
+        let g_n = crate::earth::gravity_ned(&fix.pos);
+        let g = g_n.norm();
+        let cor = (2.0 * w_ie + w_en).cross(&v);
+        let spec = &self.cfg.imu;
+        let t_win = mean.duration_s.max(1e-3);
+        // Per-axis variance of the window's mean specific force from white noise.
+        let noise_var = v3(&spec.accel_noise_density).norm_squared() / 3.0 / t_win;
+        let rotated = mean.rotation_rad > STILL_ROTATION_RAD;
+        let mut a_n = Vector3::zeros();
+        let mut a_var = Vector3::zeros();
+        let mut motion_var = 0.0;
+        match mean.gps.slope().filter(|_| use_vel) {
+            Some((a, var)) => {
+                let chi2: f64 = (0..2).map(|i| if var[i] > 0.0 { a[i] * a[i] / var[i] } else { 0.0 }).sum();
+                if rotated || mean.gps.max_speed_h > still_speed_m_s(mean.gps.max_std_h) || chi2 > 13.8155 {
+                    a_n = a;
+                    a_var = var;
+                }
+            }
+            None => {
+                let bias = v3(&spec.accel_bias_init_std).norm() + v3(&spec.accel_bias_gm_std).norm();
+                let f_tol = 0.05 + 3.0 * (bias + noise_var.sqrt());
+                if rotated || (mean.f_b0.norm() - g).abs() > f_tol {
+                    motion_var = (mean.f_b0.norm_squared() - g * g).max(0.0) / (g * g);
+                }
+            }
+        }
+        let r = a_n + cor - g_n;
+        let q_b0_bh = mean.q_a_b0.inverse() * q_a_bh;
+        let Some(q_n_b0) = align::solve_attitude(&mean.f_b0, &r, yaw, &q_b0_bh) else { return false };
+        // C_n_b0 refers to NED at the window's mean time: turn it to t0.
+        let w_in = w_ie + w_en;
+        let turn = UnitQuaternion::from_scaled_axis(-w_in * secs(t0, mean.t_mean_ns));
+        let q = UnitQuaternion::new_normalize((turn * q_n_b0 * (mean.q_a_b0.inverse() * q_a_now)).into_inner());
+        if !q.coords.iter().all(|x| x.is_finite()) {
+            return false;
+        }
         let c = q.to_rotation_matrix().into_inner();
+        let c_n_b0 = q_n_b0.to_rotation_matrix().into_inner();
         let cl = c * self.lever_b;
-        let t0 = prev.t_ns;
         let dt_off = secs(t0, fix.t_ns);
         let pos = fix.pos.offset_ned(&(-cl + v * dt_off));
         self.nav = NavState { t_ns: t0, pos, v_ned: v, q_nb: q };
@@ -642,34 +715,41 @@ impl<const N: usize> Engine<N> {
         self.hist.reset();
 
         // Initial covariance.
-        let spec = &self.cfg.imu;
         let mut p = Covariance::<N>::zeros();
         self.init_imu_error_covariance(&mut p, t0);
-        // Levelling: phi_h = A C (db_a [+ diag(f) ds_a]) + noise (see align.rs).
-        let g = mean.f_b.norm();
-        let a = align::tilt_from_accel_error(g);
+        // Levelling: phi = J (mean(C_n_b) db_a [+ mean(C_n_b diag f) ds_a] + noise - da_n) (see align.rs).
+        let jt = align::tilt_jacobian(&r);
         let mut j = SMatrix::<f64, 3, N>::zeros();
-        j.fixed_view_mut::<3, 3>(0, BA).copy_from(&(a * c));
+        j.fixed_view_mut::<3, 3>(0, BA).copy_from(&(jt * c_n_b0 * mean.mean_c));
         if N == N21 {
-            let fd = Matrix3::from_diagonal(&mean.f_b);
-            j.fixed_view_mut::<3, 3>(0, SA).copy_from(&(a * c * fd));
+            j.fixed_view_mut::<3, 3>(0, SA).copy_from(&(jt * c_n_b0 * mean.mean_cf));
         }
         let p_att_err = j * p * j.transpose();
         let cross = j * p; // cov(phi, x)
-        let noise_var = {
-            let d = v3(&spec.accel_noise_density).norm_squared() / 3.0;
-            if mean.duration_s > 0.0 { d / mean.duration_s / (g * g) } else { 1e-4 }
-        } + self.cfg.init.tilt_extra_std_rad.powi(2);
         for r in 0..3 {
             for k in 0..N {
                 p[(ATT + r, k)] = cross[(r, k)];
                 p[(k, ATT + r)] = cross[(r, k)];
             }
         }
-        let mut p_att = p_att_err;
-        p_att[(0, 0)] += noise_var;
-        p_att[(1, 1)] += noise_var;
-        p_att[(2, 2)] += self.cfg.init.heading_std_rad.powi(2);
+        // Gyro integration over the window and the carry to t0 (bounds, align::gyro_tilt_variance).
+        let t_s = t0 as f64 * 1e-9;
+        let sigma_bg = (0..3)
+            .map(|i| gm_variance_at(spec.gyro_bias_init_std[i], spec.gyro_bias_gm_std[i], spec.gyro_bias_tau_s[i], t_s).sqrt())
+            .fold(0.0, f64::max);
+        let arw = v3(&spec.gyro_noise_density).norm() / 3f64.sqrt();
+        let gyro_var = align::gyro_tilt_variance(sigma_bg, arw, t_win, secs(t0, mean.t_end_ns));
+        let hint_var = align::gyro_tilt_variance(sigma_bg, arw, 0.0, secs(t0, t_hint).abs());
+        let mut p_att = p_att_err
+            + jt * Matrix3::from_diagonal(&(Vector3::repeat(noise_var) + a_var)) * jt.transpose();
+        let tilt_var = gyro_var + motion_var + self.cfg.init.tilt_extra_std_rad.powi(2);
+        p_att[(0, 0)] += tilt_var;
+        p_att[(1, 1)] += tilt_var;
+        // The heading error is a rotation about r (the solution keeps C m = r):
+        // phi = dpsi r / r_D, so a banked or accelerating start correlates it
+        // with the tilt (2 deg of heading in a 2 m/s^2 turn is 0.4 deg of tilt).
+        let k_head = if r.z.abs() > 1.0 { r / r.z } else { Vector3::z() };
+        p_att += k_head * k_head.transpose() * (self.cfg.init.heading_std_rad.powi(2) + hint_var);
         p.fixed_view_mut::<3, 3>(ATT, ATT).copy_from(&p_att);
         // Position of the IMU = antenna - C l: dr = (C l x) phi + fix noise.
         let sk = crate::frames::skew(&cl);
@@ -684,7 +764,7 @@ impl<const N: usize> Engine<N> {
         }
         let p_pp = sk * p_att * sk.transpose() + Matrix3::from_diagonal(&r_pos);
         p.fixed_view_mut::<3, 3>(P, P).copy_from(&p_pp);
-        let v_var = match fix.v_ned.filter(|_| self.cfg.gps.fuse_velocity) {
+        let v_var = match fix.v_ned.filter(|_| use_vel) {
             Some(_) => fix.vel_std_ned.map(|s| s.max(self.cfg.gps.vel_noise_floor_m_s).powi(2)),
             None => Vector3::repeat(self.cfg.init.vel_std_no_gps_m_s.powi(2)),
         };
@@ -692,7 +772,7 @@ impl<const N: usize> Engine<N> {
             p[(V + i, V + i)] = v_var[i];
         }
         self.start_with_covariance(p);
-        self.heading_hint = None;
+        self.aligner.clear_hint();
         self.timers.last_hpos_fused_ns = Some(fix.t_ns);
         self.timers.last_usable_ns = Some(fix.t_ns);
         self.timers.reject_since_ns = [None; 3];
@@ -808,12 +888,17 @@ impl Ins {
         dispatch!(&mut self.inner, e => e.handle_gps(fix))
     }
 
-    /// Heading \[rad\] to use at the next initialisation instead of
-    /// `init.heading_rad` (e.g. the truth plus a drawn error); its 1-sigma is
-    /// `init.heading_std_rad`.
+    /// Heading \[rad\] of the vehicle now (at the last IMU sample fed, or at
+    /// the next one if none has been) to use at the next initialisation
+    /// instead of `init.heading_rad` (e.g. the truth plus a drawn error); its
+    /// 1-sigma is `init.heading_std_rad`. The filter carries it to the
+    /// initialisation time with its gyro (a vehicle that turns between the
+    /// hint and the start keeps the hint's meaning); the carry's gyro error is
+    /// added to the heading variance. An IMU gap before initialisation
+    /// re-anchors the hint to the sample after the gap.
     pub fn set_heading_hint(&mut self, yaw_rad: f64) {
         if yaw_rad.is_finite() {
-            dispatch!(&mut self.inner, e => e.heading_hint = Some(yaw_rad))
+            dispatch!(&mut self.inner, e => e.aligner.set_hint(yaw_rad))
         }
     }
 
