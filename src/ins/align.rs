@@ -41,6 +41,18 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::types::{ImuSample, TimeNs};
 
+/// A window whose gyro-integrated rotation exceeds this counts as motion for
+/// the levelling \[rad\] (0.6 deg; gyro noise of any grade integrates to far
+/// less over seconds, a turning vehicle to far more).
+pub const STILL_ROTATION_RAD: f64 = 0.01;
+
+/// Horizontal GPS speed above which a window counts as motion \[m/s\]: 5
+/// times the fixes' horizontal velocity sigma (a still vehicle's speed is
+/// Rayleigh-distributed, P(> 5 sigma) = 4e-6 per fix), at least 0.5 m/s.
+pub fn still_speed_m_s(vel_std_h: f64) -> f64 {
+    (5.0 * vel_std_h).max(0.5)
+}
+
 /// Running sums of GPS velocities for a least-squares slope, times relative
 /// to a reference (the window start) to keep the sums well conditioned.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -446,5 +458,71 @@ mod tests {
         assert_eq!(m.n, 251);
         assert!((m.f_b.z + 9.8 + 0.125).abs() < 1e-12);
         assert!((m.duration_s - 1.004).abs() < 1e-9);
+    }
+
+    #[test]
+    fn slope_and_its_variance_match_the_closed_form() {
+        // GIVEN N = 11 fixes 0.1 s apart on v(t) = v0 + a t with sigma 0.06
+        let (a, v0) = (Vector3::new(0.5, -2.0, 0.1), Vector3::new(10.0, 1.0, 0.0));
+        let sd = Vector3::new(0.06, 0.06, 0.158);
+        let mut g = GpsSums::default();
+        for i in 0..11 {
+            let t = 0.1 * i as f64;
+            g.add(t, &(v0 + a * t), &sd);
+        }
+        // THEN the slope is exact and its sd is sigma sqrt(12 / (N (N^2 - 1))) / dt
+        let (a_hat, var) = g.slope().unwrap();
+        assert!((a_hat - a).norm() < 1e-10, "{a_hat}");
+        let k = (12.0f64 / (11.0 * 120.0)).sqrt() / 0.1;
+        for i in 0..3 {
+            assert!((var[i].sqrt() - sd[i] * k).abs() < 1e-12, "{} vs {}", var[i].sqrt(), sd[i] * k);
+        }
+        assert!(GpsSums::default().slope().is_none());
+    }
+
+    #[test]
+    fn attitude_solution_maps_the_force_and_keeps_the_hinted_heading() {
+        // GIVEN a banked body (roll 0.2, pitch -0.1, yaw 1.0) whose mean force
+        // in b0 is C_b0_n r, and a hint given at a body turned 0.3 rad in yaw
+        let q_nb0 = q_from_euler(0.2, -0.1, 1.0);
+        let r = Vector3::new(1.5, -1.0, -9.81);
+        let m = q_nb0.inverse() * r;
+        let q_b0_bh = UnitQuaternion::from_euler_angles(0.0, 0.0, -0.3);
+        let yaw_h = crate::frames::euler_from_q(&(q_nb0 * q_b0_bh)).2;
+        // WHEN solved
+        let q = solve_attitude(&m, &r, yaw_h, &q_b0_bh).unwrap();
+        // THEN it is the true attitude
+        assert!(q.angle_to(&q_nb0) < 1e-10, "{}", q.angle_to(&q_nb0));
+        assert!(solve_attitude(&Vector3::zeros(), &r, 0.0, &q_b0_bh).is_none());
+    }
+
+    #[test]
+    fn tilt_jacobian_is_the_levelling_one_for_a_vertical_force() {
+        let g = 9.81;
+        let j = tilt_jacobian(&Vector3::new(0.0, 0.0, -g));
+        assert!((j - tilt_from_accel_error(g)).norm() < 1e-15);
+        assert_eq!(tilt_jacobian(&Vector3::new(9.81, 0.0, 0.0)), Matrix3::zeros());
+    }
+
+    #[test]
+    fn rotation_is_integrated_and_the_hint_is_anchored() {
+        // GIVEN a yaw rate of 0.2 rad/s for 1 s at 250 Hz, the hint given at t = 0
+        let mut a = Aligner::default();
+        a.set_hint(0.5);
+        for k in 0..=250u64 {
+            let s = ImuSample { t_ns: k * 4_000_000, gyro: Vector3::new(0.0, 0.0, 0.2), accel: Vector3::new(0.0, 0.0, -9.8) };
+            a.add(&s, 1.0);
+        }
+        let m = a.mean().unwrap();
+        assert!((m.rotation_rad - 0.2).abs() < 1e-12, "{}", m.rotation_rad);
+        assert!((a.attitude().angle() - 0.2).abs() < 1e-12);
+        let (y, q, t) = a.hint().unwrap();
+        assert_eq!((y, t), (0.5, 0));
+        assert!(q.angle() < 1e-15);
+        // the specific force along the yaw axis is unchanged by the rotation
+        assert!((m.f_b0 - Vector3::new(0.0, 0.0, -9.8)).norm() < 1e-12);
+        // a reset keeps the hint's heading and re-anchors it
+        a.reset();
+        assert_eq!(a.hint().map(|h| h.0), Some(0.5));
     }
 }

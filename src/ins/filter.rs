@@ -79,18 +79,6 @@ fn gm_variance_at(init: f64, gm: f64, tau: f64, t: f64) -> f64 {
     }
 }
 
-/// A window whose gyro-integrated rotation exceeds this counts as motion for
-/// the levelling \[rad\] (0.6 deg; gyro noise of any grade integrates to far
-/// less over seconds, a turning vehicle to far more).
-pub const STILL_ROTATION_RAD: f64 = 0.01;
-
-/// Horizontal GPS speed above which a window counts as motion \[m/s\]: 5
-/// times the fixes' horizontal velocity sigma (a still vehicle's speed is
-/// Rayleigh-distributed, P(> 5 sigma) = 4e-6 per fix), at least 0.5 m/s.
-pub fn still_speed_m_s(vel_std_h: f64) -> f64 {
-    (5.0 * vel_std_h).max(0.5)
-}
-
 /// The filter of size `N` (15 or 21).
 #[derive(Debug, Clone)]
 struct Engine<const N: usize> {
@@ -645,8 +633,8 @@ impl<const N: usize> Engine<N> {
     /// `r = a_n + (2 w_ie + w_en) x v - g_n`. Which `a_n`:
     /// - the GPS velocity slope over the window when the window had at least
     ///   2 GPS velocities and the vehicle was seen to move: turned by more
-    ///   than [`STILL_ROTATION_RAD`], a horizontal speed above
-    ///   [`still_speed_m_s`], or a slope significant at 99.9 % (chi-square,
+    ///   than [`align::STILL_ROTATION_RAD`], a horizontal speed above
+    ///   [`align::still_speed_m_s`], or a slope significant at 99.9 % (chi-square,
     ///   2 dof, 13.8). Its covariance enters the tilt (`sigma_a / g` per axis,
     ///   0.33 deg with 0.06 m/s fixes at 10 Hz over 1 s);
     /// - zero otherwise (a vehicle at rest: today's static levelling, whose
@@ -675,14 +663,14 @@ impl<const N: usize> Engine<N> {
         let t_win = mean.duration_s.max(1e-3);
         // Per-axis variance of the window's mean specific force from white noise.
         let noise_var = v3(&spec.accel_noise_density).norm_squared() / 3.0 / t_win;
-        let rotated = mean.rotation_rad > STILL_ROTATION_RAD;
+        let rotated = mean.rotation_rad > align::STILL_ROTATION_RAD;
         let mut a_n = Vector3::zeros();
         let mut a_var = Vector3::zeros();
         let mut motion_var = 0.0;
         match mean.gps.slope().filter(|_| use_vel) {
             Some((a, var)) => {
                 let chi2: f64 = (0..2).map(|i| if var[i] > 0.0 { a[i] * a[i] / var[i] } else { 0.0 }).sum();
-                if rotated || mean.gps.max_speed_h > still_speed_m_s(mean.gps.max_std_h) || chi2 > 13.8155 {
+                if rotated || mean.gps.max_speed_h > align::still_speed_m_s(mean.gps.max_std_h) || chi2 > 13.8155 {
                     a_n = a;
                     a_var = var;
                 }

@@ -51,13 +51,17 @@
 //!   good fixes failing the gate continuously for `gps.gate_reset_timeout_s`
 //!   (7 s, EKF2's `reset_timeout_max`: a 100 m spoof is rejected for 7 s and
 //!   then followed); a re-initialisation after a filter restart.
-//! - **Initialisation**: levelling over `init.align_time_s` (1 s) with the
-//!   Coriolis/transport-rate term of the fix velocity compensated, at the first
-//!   fix that passes the checks for `gps.min_healthy_s` (1 s); heading from
-//!   [`Ins::set_heading_hint`] (the caller draws truth + error with
-//!   [`align::heading_hint_from_truth`] when `init.heading_source = truth`) or
-//!   `init.heading_rad`. The initial covariance carries the exact tilt /
-//!   accelerometer-bias correlation of levelling. [`Ins::initialise`] sets an
+//! - **Initialisation**: levelling over `init.align_time_s` (1 s), in motion
+//!   too: the gyro-integrated mean specific force is levelled against the
+//!   GPS velocity slope plus the Coriolis/transport-rate term when the window
+//!   shows motion, statically otherwise ([`align`]), at the first fix that
+//!   passes the checks for `gps.min_healthy_s` (1 s); heading from
+//!   [`Ins::set_heading_hint`] (carried by the gyro from when it was given;
+//!   the caller draws truth + error with [`align::heading_hint_from_truth`]
+//!   when `init.heading_source = truth`) or `init.heading_rad`. The initial
+//!   covariance carries the exact tilt / accelerometer-bias correlation of
+//!   levelling, the GPS slope's and the gyro's errors, and the tilt that a
+//!   heading error means in a banked start. [`Ins::initialise`] sets an
 //!   explicit state (KF-GINS options, truth).
 //! - **Faults**: non-finite, out-of-range, out-of-order inputs are rejected and
 //!   counted; IMU gaps up to `max_imu_gap_s` are bridged, longer ones restart
