@@ -353,7 +353,9 @@ pub enum HeadingSource {
 #[serde(default, deny_unknown_fields)]
 pub struct InitConfig {
     /// IMU data averaged for accelerometer levelling before the filter may
-    /// start \[s\]. The vehicle is assumed unaccelerated over this window.
+    /// start \[s\]. When the vehicle moves over this window, the mean
+    /// acceleration comes from the GPS velocities in it (in-motion levelling,
+    /// `ins::align`); at rest it is taken as zero.
     pub align_time_s: f64,
     /// Where the initial heading comes from.
     pub heading_source: HeadingSource,
