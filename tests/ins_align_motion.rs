@@ -10,10 +10,8 @@ use common::*;
 use ins_gps_sim::analysis::chi2;
 use ins_gps_sim::config::{GpsConfig, SimConfig};
 use ins_gps_sim::ins::{Ins, InsConfig};
-use ins_gps_sim::rng::{self, streams};
-use ins_gps_sim::sim::engine::{SimEvent, Simulator};
+use ins_gps_sim::sim::engine::Simulator;
 use ins_gps_sim::sim::trajectory::{self, DEFAULT_ORIGIN};
-use rand_distr::{Distribution, StandardNormal};
 
 /// GIVEN the circle with an error-free IMU at 250 Hz and error-free GPS at
 /// 10 Hz (reported sigmas tiny; the filter's floors apply), the heading hint
@@ -69,26 +67,7 @@ fn run_circle(seed: u64, end_s: f64, mut each: impl FnMut(&Ins, &ins_gps_sim::ty
     let mut sim = Simulator::new(sim_cfg.clone()).expect("valid simulator config");
     let cfg = InsConfig::for_sim(&sim_cfg);
     let mut ins = Ins::new(cfg).expect("valid filter config");
-    let mut r = rng::stream(seed, streams::INIT);
-    let z: f64 = StandardNormal.sample(&mut r);
-    let end_ns = (end_s * 1e9) as u64;
-    while sim.peek_next_time() <= end_ns {
-        match sim.step() {
-            Ok(SimEvent::Imu { truth, sample }) => {
-                if sample.t_ns == 0 {
-                    ins.set_heading_hint(yaw_of(&truth.q_nb) + z * cfg.init.heading_std_rad);
-                }
-                let _ = ins.handle_imu(&sample);
-            }
-            Ok(SimEvent::Gps { truth, fix }) => {
-                let st = ins.handle_gps(&fix);
-                if !each(&ins, &truth, st.nis_pos) {
-                    return;
-                }
-            }
-            Err(_) => {}
-        }
-    }
+    drive_ins(&mut sim, &mut ins, seed, (end_s * 1e9) as u64, |ins, truth, st| each(ins, truth, st.nis_pos));
 }
 
 /// GIVEN M = 200 seeds of the circle through the simulator

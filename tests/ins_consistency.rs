@@ -41,8 +41,8 @@ use common::*;
 use ins_gps_sim::analysis::chi2;
 use ins_gps_sim::config::{GpsConfig, JamMode, JamWindow, SimConfig, TriadErrors};
 use ins_gps_sim::ins::{Ins, InsConfig, StateSet};
-use ins_gps_sim::rng::{self, streams};
-use ins_gps_sim::sim::engine::{SimEvent, Simulator};
+use ins_gps_sim::rng;
+use ins_gps_sim::sim::engine::Simulator;
 use rand_distr::{Distribution, StandardNormal};
 
 const M: usize = 30;
@@ -106,44 +106,30 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
         cfg.imu.accel_scale_init_std = [2e-3; 3];
     }
     let mut ins = Ins::new(cfg).expect("valid filter config");
-    let mut r = rng::stream(seed, streams::INIT);
-    let z: f64 = StandardNormal.sample(&mut r);
     let mut gps_k = 0u64;
-    let end_ns = (duration_s * 1e9) as u64;
-    while sim.peek_next_time() <= end_ns {
-        match sim.step() {
-            Ok(SimEvent::Imu { truth, sample }) => {
-                if sample.t_ns == 0 {
-                    ins.set_heading_hint(yaw_of(&truth.q_nb) + z * cfg.init.heading_std_rad);
-                }
-                let _ = ins.handle_imu(&sample);
+    drive_ins(&mut sim, &mut ins, seed, (duration_s * 1e9) as u64, |ins, truth, st| {
+        if gps_k % 10 == 0 && gps_k / 10 >= FIRST_EPOCH_S {
+            let e = (gps_k / 10 - FIRST_EPOCH_S) as usize;
+            if acc.nees.len() <= e {
+                acc.nees.resize(e + 1, [0.0; 3]);
+                acc.n.resize(e + 1, 0);
+                acc.nis.resize(e + 1, 0.0);
+                acc.n_nis.resize(e + 1, 0);
             }
-            Ok(SimEvent::Gps { truth, fix }) => {
-                let st = ins.handle_gps(&fix);
-                if gps_k % 10 == 0 && gps_k / 10 >= FIRST_EPOCH_S {
-                    let e = (gps_k / 10 - FIRST_EPOCH_S) as usize;
-                    if acc.nees.len() <= e {
-                        acc.nees.resize(e + 1, [0.0; 3]);
-                        acc.n.resize(e + 1, 0);
-                        acc.nis.resize(e + 1, 0.0);
-                        acc.n_nis.resize(e + 1, 0);
-                    }
-                    if let Some(out) = ins.output() {
-                        for (sum, v) in acc.nees[e].iter_mut().zip(nees(&out, &truth)) {
-                            *sum += v;
-                        }
-                        acc.n[e] += 1;
-                    }
-                    if let Some(nis) = st.nis_pos {
-                        acc.nis[e] += nis;
-                        acc.n_nis[e] += 1;
-                    }
+            if let Some(out) = ins.output() {
+                for (sum, v) in acc.nees[e].iter_mut().zip(nees(&out, &truth)) {
+                    *sum += v;
                 }
-                gps_k += 1;
+                acc.n[e] += 1;
             }
-            Err(_) => {}
+            if let Some(nis) = st.nis_pos {
+                acc.nis[e] += nis;
+                acc.n_nis[e] += 1;
+            }
         }
-    }
+        gps_k += 1;
+        true
+    });
 }
 
 /// Fraction of epochs whose average lies in the 95 % band, per quantity
@@ -289,25 +275,7 @@ fn nees_at_end_of_denial(imu_spec: &str, seeds: std::ops::RangeInclusive<u64>) -
         let mut sim = Simulator::new(sim_cfg.clone()).expect("valid simulator config");
         let cfg = InsConfig::try_for_sim(&sim_cfg).expect("the spec resolves");
         let mut ins = Ins::new(cfg).expect("valid filter config");
-        let mut r = rng::stream(seed, streams::INIT);
-        let z: f64 = StandardNormal.sample(&mut r);
-        let end_ns = 119_900_000_000u64;
-        let mut last = None;
-        while sim.peek_next_time() <= end_ns {
-            match sim.step() {
-                Ok(SimEvent::Imu { truth, sample }) => {
-                    if sample.t_ns == 0 {
-                        ins.set_heading_hint(yaw_of(&truth.q_nb) + z * cfg.init.heading_std_rad);
-                    }
-                    let _ = ins.handle_imu(&sample);
-                    last = Some(truth);
-                }
-                Ok(SimEvent::Gps { fix, .. }) => {
-                    ins.handle_gps(&fix);
-                }
-                Err(_) => {}
-            }
-        }
+        let last = drive_ins(&mut sim, &mut ins, seed, 119_900_000_000, |_, _, _| true);
         if let (Some(out), Some(t)) = (ins.output(), last) {
             sum += nees(&out, &t)[0];
             n += 1;

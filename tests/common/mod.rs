@@ -13,7 +13,8 @@ use ins_gps_sim::config::{ImuModelConfig, NoiseParams};
 use ins_gps_sim::earth::{self, Geodetic};
 use ins_gps_sim::frames::q_from_euler;
 use ins_gps_sim::ins::mechanization::rotvec_from_quat;
-use ins_gps_sim::ins::{InsOutput, NavState};
+use ins_gps_sim::ins::{GpsAidStatus, Ins, InsOutput, NavState};
+use ins_gps_sim::sim::engine::{SimEvent, Simulator};
 use ins_gps_sim::rng;
 use ins_gps_sim::types::{FixStatus, GpsFix, ImuSample, JamState, TimeNs, TruthSource, TruthState};
 
@@ -411,4 +412,40 @@ impl<T: TruthSource> Harness<T> {
         let out = self.ins.output()?;
         Some((errors(&out.nav, &self.last_truth), out.std_pos_vel_att()))
     }
+}
+
+/// Drive `ins` with `sim`'s events up to scenario time `end_ns`, as the node
+/// and `montecarlo` do: the heading hint at t = 0 is the true yaw plus one
+/// N(0, `init.heading_std_rad`) draw from the seed's `INIT` stream. After
+/// each GPS fix `on_gps(ins, truth, status)` runs; returning false stops
+/// the run. Returns the truth of the last IMU sample.
+pub fn drive_ins(
+    sim: &mut Simulator,
+    ins: &mut Ins,
+    seed: u64,
+    end_ns: TimeNs,
+    mut on_gps: impl FnMut(&Ins, &TruthState, &GpsAidStatus) -> bool,
+) -> Option<TruthState> {
+    let z: f64 = StandardNormal.sample(&mut rng::stream(seed, rng::streams::INIT));
+    let heading_std = ins.config().init.heading_std_rad;
+    let mut last = None;
+    while sim.peek_next_time() <= end_ns {
+        match sim.step() {
+            Ok(SimEvent::Imu { truth, sample }) => {
+                if sample.t_ns == 0 {
+                    ins.set_heading_hint(yaw_of(&truth.q_nb) + z * heading_std);
+                }
+                let _ = ins.handle_imu(&sample);
+                last = Some(truth);
+            }
+            Ok(SimEvent::Gps { truth, fix }) => {
+                let st = ins.handle_gps(&fix);
+                if !on_gps(ins, &truth, &st) {
+                    break;
+                }
+            }
+            Err(_) => {}
+        }
+    }
+    last
 }
