@@ -117,7 +117,7 @@ fn run(seed: u64, case: Case, duration_s: f64, acc: &mut Epochs) {
                 acc.n_nis.resize(e + 1, 0);
             }
             if let Some(out) = ins.output() {
-                for (sum, v) in acc.nees[e].iter_mut().zip(nees(&out, &truth)) {
+                for (sum, v) in acc.nees[e].iter_mut().zip(nees(&out, truth)) {
                     *sum += v;
                 }
                 acc.n[e] += 1;

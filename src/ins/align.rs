@@ -108,7 +108,7 @@ impl GpsSums {
         let n = self.n as f64;
         let t_bar = self.st / n;
         let s = self.stt - n * t_bar * t_bar;
-        if !(s > 1e-12) {
+        if s.is_nan() || s <= 1e-12 {
             return None;
         }
         let a = (self.stv - self.sv * t_bar) / s;
@@ -353,7 +353,7 @@ pub fn compensate_motion(q_level: &UnitQuaternion<f64>, f_n_expected: &Vector3<f
 /// `None` if either vector is too short to define a direction.
 pub fn solve_attitude(m_b0: &Vector3<f64>, r_n: &Vector3<f64>, yaw_rad: f64, q_b0_bh: &UnitQuaternion<f64>) -> Option<UnitQuaternion<f64>> {
     let (roll, pitch) = level(m_b0)?;
-    if !(r_n.norm() > 1.0) || !r_n.iter().all(|x| x.is_finite()) || !yaw_rad.is_finite() {
+    if r_n.norm().is_nan() || r_n.norm() <= 1.0 || !r_n.iter().all(|x| x.is_finite()) || !yaw_rad.is_finite() {
         return None;
     }
     let mut q = compensate_motion(&crate::frames::q_from_euler(roll, pitch, 0.0), r_n);
