@@ -78,14 +78,6 @@ impl Pacer {
         self.start + Duration::from_nanos(t_ns)
     }
 
-    /// Whether scenario time `t_ns` is due now.
-    pub fn is_due(&self, t_ns: TimeNs) -> bool {
-        match &self.sim {
-            Some(s) => s.is_due(t_ns),
-            None => self.deadline(t_ns) <= Instant::now(),
-        }
-    }
-
     /// Whether scenario time `t_ns` is due at the wall instant `now` (wall
     /// pacing) or now on `/clock` (sim time).
     pub fn is_due_at(&self, t_ns: TimeNs, now: Instant) -> bool {
@@ -95,20 +87,22 @@ impl Pacer {
         }
     }
 
+    /// Whether the wake-up for `t_ns` has come: `t_ns` is due on `/clock`
+    /// (sim time), or the wall clock has reached `wall_wake` (its deadline,
+    /// or later when batching wake-ups). [`Pacer::wait_for`] waits for it.
+    pub fn ready(&self, t_ns: TimeNs, wall_wake: Instant) -> bool {
+        match &self.sim {
+            Some(s) => s.is_due(t_ns),
+            None => wall_wake <= Instant::now(),
+        }
+    }
+
     /// Wait until `t_ns` is due on `/clock` (sim time), or on the wall clock
     /// until `wall_wake` (its deadline, or later when batching wake-ups).
     pub async fn wait_for(&mut self, t_ns: TimeNs, wall_wake: Instant) {
         match &mut self.sim {
             Some(s) => s.wait_until(t_ns).await,
             None => tokio::time::sleep_until(wall_wake).await,
-        }
-    }
-
-    /// Wait until scenario time `t_ns` is due.
-    pub async fn wait_until(&mut self, t_ns: TimeNs) {
-        match &mut self.sim {
-            Some(s) => s.wait_until(t_ns).await,
-            None => tokio::time::sleep_until(self.start + Duration::from_nanos(t_ns)).await,
         }
     }
 
@@ -154,11 +148,6 @@ impl Sinks {
         }
         !self.senders.is_empty()
     }
-
-    /// Send one event (a batch of one).
-    pub async fn send(&mut self, ev: SimEvent) -> bool {
-        self.send_batch(vec![ev]).await
-    }
 }
 
 /// Wake-up period of the simulation task from `publish_batch_ms` (`None` =
@@ -189,11 +178,7 @@ pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<Sim
         let t = sim.peek_next_time();
         // Wall pacing: the deadline, or later to batch; sim time: when /clock reaches t.
         let wake = pacer.deadline(t).max(earliest_wake);
-        let due = match pacer.sim {
-            Some(_) => pacer.is_due(t),
-            None => wake <= Instant::now(),
-        };
-        if !due {
+        if !pacer.ready(t, wake) {
             if cfg_open {
                 tokio::select! {
                     _ = pacer.wait_for(t, wake) => {}
