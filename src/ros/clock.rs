@@ -57,7 +57,7 @@ pub async fn clock_task(sub: Subscription<Clock>, tx: watch::Sender<Option<i64>>
             }
             Err(e) => {
                 errors += 1;
-                if errors <= 5 || errors % 1000 == 0 {
+                if super::should_log(errors) {
                     tracing::warn!("reading /clock failed ({errors} so far): {e:?}");
                 }
             }

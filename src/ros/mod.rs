@@ -27,3 +27,9 @@ pub mod tasks;
 pub mod truth_in;
 
 pub use node::{run, NodeError, NodeIdentity, NODE_NAME};
+
+/// Log-line limiter for repeated faults: the first 5, then every 1000th
+/// occurrence (`n` counts from 1).
+pub(crate) fn should_log(n: u64) -> bool {
+    n <= 5 || n % 1000 == 0
+}

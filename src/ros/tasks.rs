@@ -210,7 +210,7 @@ pub async fn simulation_task(mut sim: Simulator, mut cfg_rx: watch::Receiver<Sim
                 // counted, and never published.
                 Err(e) => {
                     let n = sim.counters().rejected_non_finite;
-                    if n <= 5 || n % 1000 == 0 {
+                    if super::should_log(n) {
                         tracing::warn!("{e} ({n} dropped so far)");
                     }
                 }
@@ -274,7 +274,7 @@ async fn publish<M: serde::Serialize>(p: &Publisher<M>, m: M, what: &str, failed
         Err(e) => {
             *failed += 1;
             // Rate-limit: the first few, then every 1000th.
-            if *failed <= 5 || *failed % 1000 == 0 {
+            if super::should_log(*failed) {
                 tracing::warn!("publishing {what} failed ({} failures so far): {e}", *failed);
             }
             false
@@ -435,7 +435,7 @@ pub async fn estimator_task(
                     }
                     if let Err(e) = ins.handle_imu(&sample) {
                         stats.imu_errors += 1;
-                        if stats.imu_errors <= 5 || stats.imu_errors % 1000 == 0 {
+                        if super::should_log(stats.imu_errors) {
                             tracing::warn!("INS refused an IMU sample: {e} ({} so far)", stats.imu_errors);
                         }
                     }

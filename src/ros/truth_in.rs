@@ -26,6 +26,7 @@ use tokio::sync::{mpsc, watch, Notify};
 use super::clock::RosClock;
 use super::convert;
 use super::msgs::{DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Odometry, Time};
+use super::should_log;
 use super::tasks::{apply_config, EventBatch, Sinks, MAX_BATCH_EVENTS};
 use crate::config::SimConfig;
 use crate::sim::engine::{Poll, Simulator};
@@ -48,11 +49,6 @@ pub const TRUTH_DIAG_POLL_S: f64 = 0.05;
 /// Reader QoS of the truth topics and `/clock`.
 pub fn truth_reader_qos() -> QosProfile {
     QosProfile::subscription_default().reliability_best_effort().history(History::KeepLast { depth: TRUTH_READER_DEPTH })
-}
-
-/// Log line limiter: the first 5, then every 1000th occurrence.
-fn should_log(n: u64) -> bool {
-    n <= 5 || n % 1000 == 0
 }
 
 fn log_accepted(stream: Stream, a: Accepted) {
