@@ -790,7 +790,7 @@ fn ins_params() -> Vec<Param> {
         ),
         Param::boolean(
             "px4_timestamp_zero",
-            "Send timestamp = timestamp_sample = 0 in VehicleOdometry so PX4 stamps it on arrival (else microseconds since node start)",
+            "Send timestamp = timestamp_sample = 0 in VehicleOdometry so PX4 stamps it on arrival, for a link without the uXRCE-DDS timesync (else ROS time in microseconds, mapped by the timesync)",
             |c| c.ins_outputs.px4_timestamp_zero,
             |c, v| c.ins_outputs.px4_timestamp_zero = v,
         ),

@@ -72,22 +72,29 @@ impl StampClock {
     }
 
     /// PX4 `(timestamp, timestamp_sample)` [us] of an INS output made at
-    /// simulator time `sample_t_ns` (`elapsed_us` = the node's time since
-    /// scenario start, system or `/clock`).
+    /// simulator time `sample_t_ns` and published when the pacing clock
+    /// (system clock, or `/clock` with `use_sim_time`) has run `elapsed_us`
+    /// since scenario start: both in ROS time, microseconds, as PX4's own
+    /// ROS 2 examples stamp their messages (`get_clock()->now()`), so that
+    /// PX4's uXRCE-DDS client maps them into PX4 time with its timesync
+    /// (`t - offset`, offset = agent clock - PX4 clock) and
+    /// `timestamp - timestamp_sample` stays the solution's age.
     ///
-    /// - Scenario: `timestamp` = time since start, `timestamp_sample` =
-    ///   scenario time (both from start, as before).
-    /// - Follow: both are the truth stamp of the output in microseconds, the
-    ///   time base of the truth stream (sim time of Gazebo / PX4 SITL with
-    ///   `use_sim_time`): the node has no other clock in that base, and the
-    ///   output is made as soon as its truth is there (negative stamps give 0).
+    /// - Scenario: `timestamp` = ROS time now (`start + elapsed`),
+    ///   `timestamp_sample` = the ROS stamp of the solution (`start + t`).
+    /// - Follow: both are the truth stamp of the output, the time base of the
+    ///   truth stream (sim time of Gazebo / PX4 SITL with `use_sim_time`):
+    ///   the output is made as soon as its truth is there.
+    ///
+    /// `timestamp` is never before `timestamp_sample`; negative times give 0.
     pub fn px4_times_us(&self, elapsed_us: u64, sample_t_ns: TimeNs) -> (u64, u64) {
+        let sample_us = u64::try_from(self.stamp_ns(sample_t_ns) / 1000).unwrap_or(0);
         match self {
-            StampClock::Offset { .. } => (elapsed_us, sample_t_ns / 1000),
-            StampClock::Follow(_) => {
-                let us = u64::try_from(self.stamp_ns(sample_t_ns) / 1000).unwrap_or(0);
-                (us, us)
+            StampClock::Offset { start_ns } => {
+                let start_us = u64::try_from(*start_ns / 1000).unwrap_or(0);
+                (start_us.saturating_add(elapsed_us).max(sample_us), sample_us)
             }
+            StampClock::Follow(_) => (sample_us, sample_us),
         }
     }
 }
@@ -278,7 +285,10 @@ mod tests {
     fn stamps_are_offset_scenario_time() {
         let c = StampClock::Offset { start_ns: 1_700_000_000_000_000_000 };
         assert_eq!(c.stamp(4_000_000).to_nanos(), 1_700_000_000_004_000_000);
-        assert_eq!(c.px4_times_us(7, 4_000_000), (7, 4000));
+        // ROS time in microseconds: now = start + elapsed, sample = start + t.
+        assert_eq!(c.px4_times_us(4_003, 4_000_000), (1_700_000_000_004_003, 1_700_000_000_004_000));
+        // Never published before its sample time.
+        assert_eq!(c.px4_times_us(7, 4_000_000), (1_700_000_000_004_000, 1_700_000_000_004_000));
     }
 
     #[test]

@@ -122,16 +122,150 @@ fn f3(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// `quality` once the horizontal position is invalid (no GPS aiding for
+/// `ins.gps.noaid_timeout_s`): position and velocity are NaN then, the
+/// attitude is still sent (see [`px4_odometry`]); `EKF2_EV_QMIN` 2 makes
+/// EKF2 drop the yaw too.
+pub const QUALITY_HPOS_INVALID: i8 = 1;
+
+/// Position and velocity: two EKF2 channels of one INS error (see [`ev_variances`]).
+pub const EV_PV_CHANNELS: f64 = 2.0;
+
+/// What the PX4 variances are made of (see [`ev_variances`]): the message
+/// rate, and the GPS measurements the INS fuses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvNoiseModel {
+    /// Rate of the VehicleOdometry messages [Hz] (`odom_rate_hz`).
+    pub odom_rate_hz: f64,
+    /// GPS fix rate [Hz] (`gps_rate_hz`).
+    pub gps_rate_hz: f64,
+    /// Variance of each GPS measurement the INS fuses, N, E, D position
+    /// [m^2] then N, E, D velocity [(m/s)^2] (the `SIM_GPS_*_STD` the receiver
+    /// reports); `None` for a component the INS does not fuse
+    /// (`ins.gps.fuse_vertical`, `ins.gps.fuse_velocity` false).
+    pub gps_var: [Option<f64>; 6],
+}
+
+impl EvNoiseModel {
+    /// The model of a configuration.
+    pub fn of(cfg: &crate::config::SimConfig) -> EvNoiseModel {
+        let g = &cfg.gps;
+        let (p, a, v, vz) = (g.pos_std_m.powi(2), g.alt_std_m.powi(2), g.vxy_std_m_s.powi(2), g.vz_std_m_s.powi(2));
+        let vert = cfg.ins.fuse_vertical;
+        let vel = cfg.ins.fuse_velocity;
+        EvNoiseModel {
+            odom_rate_hz: cfg.ins_outputs.odom_rate_hz,
+            gps_rate_hz: cfg.gps_rate_hz,
+            gps_var: [
+                Some(p),
+                Some(p),
+                vert.then_some(a),
+                vel.then_some(v),
+                vel.then_some(v),
+                (vel && vert).then_some(vz),
+            ],
+        }
+    }
+}
+
+/// The variances sent to EKF2 (position N, E, D; orientation about N, E, D;
+/// velocity N, E, D): the INS's own variances, inflated for EKF2's
+/// assumption that every message carries an independent error.
+///
+/// EKF2 fuses each external-vision sample as a measurement with independent
+/// noise (its variance = the larger of ours and `EKF2_EV*_NOISE`). The INS
+/// error is not independent from message to message: `n` messages that carry
+/// the same error `e` (variance `P`) and are each sent with variance `P`
+/// tell EKF2 that it knows the state to `P / n`, `n` times better than the
+/// INS does, and EKF2 becomes over-confident (a small `eph` while it drifts).
+/// Sending each with variance `n P` gives EKF2, over those `n` messages,
+/// exactly the information the INS has. `n` is the message rate times the
+/// time over which the error stays the same (its correlation time `tau`):
+/// `R = P * max(1, odom_rate_hz * tau)`, with for each GPS-measured component
+///
+/// - `tau_aided = gps_var / (P * gps_rate_hz)`: how long the INS averages
+///   fixes to hold its variance `P` (its information `1 / P` over the
+///   information GPS gives per second, `gps_rate_hz / gps_var`). The aided
+///   part of `R` is then `gps_var * odom_rate_hz / gps_rate_hz`: EKF2 gets
+///   the GPS information rate the INS gets, spread over the messages.
+/// - plus, after a missed fix, `t_dr = time_since_gps_fused - 1 / gps_rate_hz`:
+///   the error dead-reckoned since the last fused fix is common to every
+///   message since (it only grows), so it counts once per `t_dr`, not once
+///   per message.
+///
+/// EKF2 also takes its EV position and EV velocity as independent of each
+/// other, while the INS position error is largely the integral of its
+/// velocity error: the two channels carry one error, so each gets half of
+/// the information (the factor [`EV_PV_CHANNELS`] = 2 on both).
+///
+/// A velocity component the INS does not fuse takes the `tau_aided` of the
+/// position on its axis, an unfused height that of the north position.
+/// The orientation is not measured by GPS (the heading is observed only
+/// through motion, and at rest hardly at all), so it gets only the
+/// dead-reckoning term; while aided EKF2 still takes a nearly constant
+/// heading error as independent: a known limit, which affects the heading
+/// EKF2 reports, not its position (velocity and position are NED).
+/// Every returned variance is at least the INS's own (twice it for position and
+/// velocity) and finite for finite input.
+pub fn ev_variances(o: &InsOutput, time_since_gps_fused_s: f64, m: &EvNoiseModel) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let d = o.cov_pva.diagonal();
+    let f_odom = if m.odom_rate_hz.is_finite() { m.odom_rate_hz.max(0.0) } else { 0.0 };
+    let f_gps = if m.gps_rate_hz.is_finite() && m.gps_rate_hz > 0.0 { m.gps_rate_hz } else { f64::INFINITY };
+    let since = if time_since_gps_fused_s.is_finite() { time_since_gps_fused_s } else { 0.0 };
+    let t_dr = (since - 1.0 / f_gps).max(0.0);
+    // P [i] of pos N, E, D, vel N, E, D (cov_pva order: pos 0..3, vel 3..6).
+    let tau_aided = |i: usize| -> Option<f64> {
+        let p = d[i].max(f64::MIN_POSITIVE);
+        m.gps_var[i].filter(|g| g.is_finite() && *g >= 0.0).map(|g| g / (p * f_gps))
+    };
+    let tau_pos: [f64; 3] = std::array::from_fn(|i| tau_aided(i).or_else(|| tau_aided(0)).unwrap_or(0.0));
+    let inflate = |p: f64, tau: f64, channels: f64| -> f64 {
+        let k = channels * (f_odom * (tau + t_dr)).max(1.0);
+        let r = p * k;
+        if r.is_finite() { r } else { p }
+    };
+    let pos = std::array::from_fn(|i| inflate(d[i], tau_pos[i], EV_PV_CHANNELS));
+    let vel = std::array::from_fn(|i| inflate(d[3 + i], tau_aided(3 + i).unwrap_or(tau_pos[i]), EV_PV_CHANNELS));
+    let att = std::array::from_fn(|i| inflate(d[6 + i], 0.0, 1.0));
+    (pos, att, vel)
+}
+
 /// `px4_msgs/VehicleOdometry` of the INS solution (`None` before
 /// initialisation): pose frame NED about `origin`, q = q_nb (w, x, y, z)
 /// body FRD -> NED, velocity frame NED, angular velocity body FRD w.r.t. the
-/// local-level frame (bias-corrected), variances = diagonals of the
-/// position, attitude-error (about N, E, D: roll-ish, pitch-ish, yaw) and
-/// velocity covariances. Before initialisation: position, velocity and q
-/// NaN, quality 0. While the horizontal position is invalid: position NaN
-/// (velocity and attitude still sent), quality 0. Quality 100 aided, 50
-/// dead reckoning.
-pub fn px4_odometry(o: Option<&InsOutput>, origin: &Geodetic, reset_counter: u8, timestamp_us: u64, timestamp_sample_us: u64) -> VehicleOdometry {
+/// local-level frame (bias-corrected); variances from [`ev_variances`] (the
+/// INS's position, attitude-error (about N, E, D: roll-ish, pitch-ish, yaw)
+/// and velocity variances, inflated for EKF2's independent-noise
+/// assumption).
+///
+/// Validity: before initialisation everything is NaN and quality 0. Once
+/// initialised, attitude and angular velocity are always sent (the heading
+/// variance grows while dead reckoning). Position and velocity are sent
+/// while the horizontal position is valid, also while dead reckoning
+/// (quality [`QUALITY_DEAD_RECKONING`], variances growing); once the INS
+/// declares it invalid (no GPS for `ins.gps.noaid_timeout_s`, quality
+/// [`QUALITY_HPOS_INVALID`]) both are NaN: the dead-reckoned position and
+/// velocity are then no aiding at all, and EKF2 must see the loss as it
+/// sees a GPS loss (no horizontal aiding: inertial dead reckoning, then
+/// `xy_valid` false after `EKF2_NOAID_TOUT`), not keep a velocity-aided
+/// position that looks valid. The height goes with them: EKF2 (v1.14-v1.16,
+/// `EKF2::UpdateExtVisionSample`) takes an EV position only when all three
+/// components are finite, so a height alone cannot be sent; and in a GPS
+/// denial the INS height is unaided as well (the INS fuses GPS height).
+/// Keeping a finite horizontal position with an ever larger variance, to
+/// keep the height, was tried with PX4 v1.15.4 SIH: EKF2 then ignores it
+/// and drifts on its own IMU with `xy_valid` true, and its error exceeded
+/// 3 `eph` (3.6-3.9) 17-21 s into a jam. `timestamp` / `timestamp_sample`
+/// are passed through ([`super::convert::StampClock::px4_times_us`]).
+pub fn px4_odometry(
+    o: Option<&InsOutput>,
+    origin: &Geodetic,
+    reset_counter: u8,
+    timestamp_us: u64,
+    timestamp_sample_us: u64,
+    time_since_gps_fused_s: f64,
+    noise: &EvNoiseModel,
+) -> VehicleOdometry {
     let nan3 = [f32::NAN; 3];
     let mut m = VehicleOdometry {
         timestamp: timestamp_us,
@@ -149,15 +283,19 @@ pub fn px4_odometry(o: Option<&InsOutput>, origin: &Geodetic, reset_counter: u8,
         quality: 0,
     };
     let Some(o) = o else { return m };
-    let d = o.cov_pva.diagonal();
+    let (pv, av, vv) = ev_variances(o, time_since_gps_fused_s, noise);
+    m.quality = match (o.hpos_valid, o.dead_reckoning) {
+        (false, _) => QUALITY_HPOS_INVALID,
+        (true, true) => QUALITY_DEAD_RECKONING,
+        (true, false) => QUALITY_AIDED,
+    };
     if o.hpos_valid {
         m.position = f3(&o.nav.pos.ned_from(origin));
-        m.quality = if o.dead_reckoning { QUALITY_DEAD_RECKONING } else { QUALITY_AIDED };
+        m.position_variance = pv.map(|x| x as f32);
+        m.velocity = f3(&o.nav.v_ned);
+        m.velocity_variance = vv.map(|x| x as f32);
     }
-    m.position_variance = [d[0] as f32, d[1] as f32, d[2] as f32];
-    m.velocity = f3(&o.nav.v_ned);
-    m.velocity_variance = [d[3] as f32, d[4] as f32, d[5] as f32];
-    m.orientation_variance = [d[6] as f32, d[7] as f32, d[8] as f32];
+    m.orientation_variance = av.map(|x| x as f32);
     let q = frames::q_to_wxyz(&o.nav.q_nb);
     m.q = [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32];
     let tl = TruthState { t_ns: o.nav.t_ns, pos: o.nav.pos, v_ned: o.nav.v_ned, q_nb: o.nav.q_nb, omega_ib_b: o.omega_ib_b, f_ib_b: o.f_ib_b };
@@ -365,35 +503,80 @@ mod tests {
         assert_eq!(m.twist.covariance.at(5, 5), 3e-6);
     }
 
+    /// A model with no time inflation: one message per fix, nothing fused
+    /// (position and velocity still count as two channels: x 2).
+    fn no_inflation() -> EvNoiseModel {
+        EvNoiseModel { odom_rate_hz: 1.0, gps_rate_hz: 1.0, gps_var: [None; 6] }
+    }
+
     #[test]
     fn px4_is_ned_with_diagonal_variances() {
         let o = output(0.3);
-        let m = px4_odometry(Some(&o), &origin(), 0, 10, 9);
+        let m = px4_odometry(Some(&o), &origin(), 0, 10, 9, 0.0, &no_inflation());
         assert_eq!((m.pose_frame, m.velocity_frame), (1, 1));
         assert!((m.position[0] - 10.0).abs() < 1e-3 && (m.position[1] + 20.0).abs() < 1e-3 && (m.position[2] + 5.0).abs() < 1e-3);
         let q = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3);
         assert!((m.q[0] - q.w as f32).abs() < 1e-6 && (m.q[3] - q.k as f32).abs() < 1e-6);
-        assert_eq!(m.position_variance, [1.0, 4.0, 9.0]);
+        assert_eq!(m.position_variance, [2.0, 8.0, 18.0]);
         assert_eq!(m.orientation_variance, [1e-4, 2e-4, 3e-4]);
+        assert_eq!(m.velocity_variance, [0.02, 0.04, 0.06]);
         assert_eq!(m.reset_counter, 3);
         assert_eq!(m.quality, QUALITY_AIDED);
         assert_eq!((m.timestamp, m.timestamp_sample), (10, 9));
     }
 
     #[test]
-    fn px4_invalid_states() {
-        let none = px4_odometry(None, &origin(), 2, 0, 0);
-        assert!(none.q[0].is_nan() && none.position[0].is_nan());
+    fn px4_validity_and_quality() {
+        let none = px4_odometry(None, &origin(), 2, 0, 0, f64::NAN, &no_inflation());
+        assert!(none.q[0].is_nan() && none.position.iter().all(|x| x.is_nan()) && none.velocity[0].is_nan());
         assert_eq!((none.quality, none.reset_counter), (0, 2));
         let mut o = output(0.0);
-        o.hpos_valid = false;
         o.dead_reckoning = true;
-        let m = px4_odometry(Some(&o), &origin(), 0, 0, 0);
-        assert!(m.position.iter().all(|x| x.is_nan()));
-        assert!(m.velocity.iter().all(|x| x.is_finite()) && m.q[0].is_finite());
-        assert_eq!(m.quality, 0);
-        o.hpos_valid = true;
-        assert_eq!(px4_odometry(Some(&o), &origin(), 0, 0, 0).quality, QUALITY_DEAD_RECKONING);
+        let m = px4_odometry(Some(&o), &origin(), 0, 0, 0, 2.0, &no_inflation());
+        assert_eq!(m.quality, QUALITY_DEAD_RECKONING);
+        assert!(m.position.iter().chain(&m.velocity).chain(&m.q).all(|x| x.is_finite()), "{m:?}");
+        // Horizontal position invalid: no position, no velocity (EKF2 sees
+        // no horizontal aiding), attitude still sent with its variance.
+        o.hpos_valid = false;
+        let m = px4_odometry(Some(&o), &origin(), 0, 0, 0, 6.0, &no_inflation());
+        assert_eq!(m.quality, QUALITY_HPOS_INVALID);
+        assert!(m.position.iter().chain(&m.velocity).chain(&m.position_variance).all(|x| x.is_nan()), "{m:?}");
+        assert!(m.q.iter().chain(&m.angular_velocity).all(|x| x.is_finite()), "{m:?}");
+        assert!(m.orientation_variance.iter().all(|x| x.is_finite() && *x > 0.0));
+    }
+
+    #[test]
+    fn ev_variances_spread_the_gps_information_and_count_a_dead_reckoned_error_once() {
+        let o = output(0.0);
+        let gps = [0.04, 0.04, 0.25, 0.0036, 0.0036, 0.025];
+        let m = EvNoiseModel { odom_rate_hz: 50.0, gps_rate_hz: 10.0, gps_var: gps.map(Some) };
+        // Aided (fused 0.05 s ago): R = 2 max(P, gps_var * 50 / 10).
+        let (p, a, v) = ev_variances(&o, 0.05, &m);
+        let d = o.cov_pva.diagonal();
+        for i in 0..3 {
+            assert!((p[i] - 2.0 * (gps[i] * 5.0).max(d[i])).abs() < 1e-12, "pos {i}: {p:?}");
+            assert!((v[i] - 2.0 * (gps[3 + i] * 5.0).max(d[3 + i])).abs() < 1e-12, "vel {i}: {v:?}");
+            assert_eq!(a[i], d[6 + i], "attitude is not inflated while aided");
+        }
+        // 2.1 s since the last fused fix: 2 s of dead-reckoned error, common to
+        // the 100 messages since -> + 100 P (x 2 channels).
+        let (p2, a2, v2) = ev_variances(&o, 2.1, &m);
+        for i in 0..3 {
+            let want = 2.0 * (gps[i] * 5.0 + 100.0 * d[i]).max(d[i]);
+            assert!((p2[i] - want).abs() < 1e-9 * want, "pos {i}: {} vs {want}", p2[i]);
+            assert!(v2[i] > v[i] && (a2[i] - 100.0 * d[6 + i]).abs() < 1e-12);
+        }
+        // Unfused velocity takes the position's correlation time; never below P.
+        let m2 = EvNoiseModel { gps_var: [Some(0.04), Some(0.04), Some(0.25), None, None, None], ..m };
+        let (_, _, v3) = ev_variances(&o, 0.0, &m2);
+        assert!((v3[0] - 2.0 * d[3] * (50.0 * 0.04 / (d[0] * 10.0)).max(1.0)).abs() < 1e-12, "{v3:?}");
+        let slow = EvNoiseModel { odom_rate_hz: 1.0, gps_rate_hz: 10.0, gps_var: [Some(1e-9); 6] };
+        let (p4, a4, v4) = ev_variances(&o, 0.0, &slow);
+        assert_eq!((p4[0], a4[0], v4[0]), (2.0 * d[0], d[6], 2.0 * d[3]));
+        // Non-finite inputs never give a non-finite variance for finite P.
+        let bad = EvNoiseModel { odom_rate_hz: f64::NAN, gps_rate_hz: 0.0, gps_var: [Some(f64::INFINITY); 6] };
+        let (p5, a5, v5) = ev_variances(&o, f64::NAN, &bad);
+        assert!(p5.iter().chain(&a5).chain(&v5).all(|x| x.is_finite()), "{p5:?} {a5:?} {v5:?}");
     }
 
     #[test]

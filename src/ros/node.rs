@@ -31,8 +31,14 @@ pub const TOPIC_VEL: &str = "gps/vel";
 pub const TOPIC_TRUTH: &str = "truth/odometry";
 pub const TOPIC_INS_ODOM: &str = "ins/odometry";
 pub const TOPIC_INS_STATUS: &str = "ins/status";
-/// Absolute: PX4's uXRCE-DDS client reads exactly this name (DDS `rt/fmu/in/vehicle_visual_odometry`).
-pub const TOPIC_PX4_ODOM: &str = "/fmu/in/vehicle_visual_odometry";
+/// Relative, like the others, so it follows the node namespace: PX4's
+/// uXRCE-DDS client reads `/fmu/in/vehicle_visual_odometry` (DDS
+/// `rt/fmu/in/vehicle_visual_odometry`), and `/px4_N/fmu/in/...` for
+/// instance N of a multi-vehicle SITL (its DDS namespace `px4_N`). A node in
+/// namespace `/px4_1` therefore feeds PX4 instance 1; a node whose namespace
+/// is not its PX4's remaps the topic
+/// (`-r fmu/in/vehicle_visual_odometry:=/px4_1/fmu/in/vehicle_visual_odometry`).
+pub const TOPIC_PX4_ODOM: &str = "fmu/in/vehicle_visual_odometry";
 pub const TOPIC_DIAGNOSTICS: &str = "/diagnostics";
 /// Simulated time (read with `use_sim_time`).
 pub const TOPIC_CLOCK: &str = "/clock";
@@ -425,5 +431,22 @@ mod tests {
         assert_eq!(id.topic(TOPIC_IMU), "/uav1/sensors/imu");
         assert_eq!(id.topic(TOPIC_FIX), "/fix");
         assert_eq!(id.topic(TOPIC_VEL), "/uav1/gps/vel");
+    }
+
+    #[test]
+    fn px4_topic_follows_the_namespace_or_a_remap() {
+        let mut id = NodeIdentity::default();
+        // No namespace: the topic PX4 (single vehicle) reads.
+        assert_eq!(id.topic(TOPIC_PX4_ODOM), "/fmu/in/vehicle_visual_odometry");
+        // Namespace px4_1: PX4 instance 1 of a multi-vehicle SITL.
+        id.namespace = "/px4_1".into();
+        assert_eq!(id.topic(TOPIC_PX4_ODOM), "/px4_1/fmu/in/vehicle_visual_odometry");
+        assert_eq!(id.topic(TOPIC_DIAGNOSTICS), "/diagnostics");
+        // Another namespace, remapped to the vehicle's PX4 (relative or absolute rule).
+        id.namespace = "/uav2".into();
+        id.remaps = vec![("fmu/in/vehicle_visual_odometry".into(), "/px4_2/fmu/in/vehicle_visual_odometry".into())];
+        assert_eq!(id.topic(TOPIC_PX4_ODOM), "/px4_2/fmu/in/vehicle_visual_odometry");
+        id.remaps = vec![("/uav2/fmu/in/vehicle_visual_odometry".into(), "/fmu/in/vehicle_visual_odometry".into())];
+        assert_eq!(id.topic(TOPIC_PX4_ODOM), "/fmu/in/vehicle_visual_odometry");
     }
 }

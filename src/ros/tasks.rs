@@ -399,6 +399,7 @@ pub async fn estimator_task(
         }
     };
     let mut out = cfg.ins_outputs;
+    let mut ev_noise = ins_out::EvNoiseModel::of(&cfg);
     let mut settings = cfg.ins.clone();
     let mut frames = cfg.frames.clone();
     let heading_std = ins_cfg.init.heading_std_rad;
@@ -413,6 +414,7 @@ pub async fn estimator_task(
             let c = cfg_rx.borrow_and_update();
             out = c.ins_outputs;
             frames = c.frames.clone();
+            ev_noise = ins_out::EvNoiseModel::of(&c);
             if c.ins != settings {
                 settings = c.ins.clone();
                 if let Some(ins) = ins.as_mut() {
@@ -459,8 +461,9 @@ pub async fn estimator_task(
                         let sample_ns = solution.as_ref().map_or(sample.t_ns, |s| s.nav.t_ns);
                         clock.px4_times_us(pacer.elapsed_us(), sample_ns)
                     };
-                    let m = ins_out::px4_odometry(solution.as_ref(), &o, status.reset_counter, ts, ts_sample);
-                    if publish(&pubs.px4, m, "/fmu/in/vehicle_visual_odometry", &mut stats.failed).await {
+                    let since = status.time_since_gps_fused_s.unwrap_or(f64::NAN);
+                    let m = ins_out::px4_odometry(solution.as_ref(), &o, status.reset_counter, ts, ts_sample, since, &ev_noise);
+                    if publish(&pubs.px4, m, "fmu/in/vehicle_visual_odometry", &mut stats.failed).await {
                         stats.px4 += 1;
                     }
                     let m = ins_out::ins_status(&status, &frames.world, stamp);

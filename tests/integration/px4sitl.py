@@ -35,6 +35,7 @@ used in place.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import re
 import shutil
@@ -214,6 +215,7 @@ class Px4Sitl:
             self.log_path = self.tmp / "run.log"
             self._log = open(self.log_path, "w")
             self.t_start_mono = time.monotonic()
+            atexit.register(self.stop, check=False)  # a script that dies without stop()
             self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                          stdin=subprocess.DEVNULL, start_new_session=True)
             deadline = time.monotonic() + self.ready_timeout_s + 10
@@ -275,6 +277,7 @@ class Px4Sitl:
         if self.tmp is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
             self.tmp = None
+        atexit.unregister(self.stop)
         if err and check:
             raise Px4KitError(err)
         return rc
@@ -348,21 +351,22 @@ def _remove_stale_instance_files(instance: int) -> None:
     """
     import fcntl
     lock = Path(f"/tmp/px4_lock-{instance}")
+    sock = Path(f"/tmp/px4-sock-{instance}")
     try:
         fd = os.open(lock, os.O_RDONLY)
     except FileNotFoundError:
-        fd = None
-    if fd is not None:
-        try:
-            fcntl.lockf(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            return  # a running PX4 (another test's) owns the instance now
-        try:
-            lock.unlink(missing_ok=True)
-            Path(f"/tmp/px4-sock-{instance}").unlink(missing_ok=True)
-        finally:
-            os.close(fd)
+        sock.unlink(missing_ok=True)  # no lock file: no server can hold it
+        return
+    try:
+        fcntl.lockf(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return  # a running PX4 (another test's) owns the instance now
+    try:
+        lock.unlink(missing_ok=True)
+        sock.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
 
 
 def _alive(pid: int) -> bool:

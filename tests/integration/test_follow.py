@@ -408,8 +408,8 @@ def finite(*xs) -> bool:
 def check_all_finite(c: Case):
     """No non-finite number in any published message. VehicleOdometry and
     ins/status carry NaN by definition before the filter is initialised
-    (position, q[0]) and when the horizontal position is invalid (quality
-    0), and ins/status has NaN for never-fused quantities; those are checked
+    (everything, quality 0) and when the horizontal position is invalid
+    (position and velocity, quality 1), and ins/status has NaN for never-fused quantities; those are checked
     where the message says the value is valid."""
     for m in c.msgs("/imu/data"):
         assert finite(*vec(m.angular_velocity), *vec(m.linear_acceleration), *m.angular_velocity_covariance,
@@ -454,9 +454,10 @@ def check_all_finite(c: Case):
                 assert math.isfinite(x), f"{s.name}: {kv.key} = {kv.value}"
     for g in c.px4.since(0.0):
         m = g.msg
-        if math.isfinite(m.q[0]) and m.quality > 0:
-            assert finite(*m.position, *m.q, *m.velocity, *m.angular_velocity, *m.position_variance,
-                          *m.orientation_variance, *m.velocity_variance), m
+        if m.quality > 0:  # initialised: the attitude always
+            assert finite(*m.q, *m.angular_velocity, *m.orientation_variance), m
+        if m.quality > 1:  # horizontal position valid: position and velocity too
+            assert finite(*m.position, *m.velocity, *m.position_variance, *m.velocity_variance), m
     for g in c.status.since(0.0):
         m = g.msg
         if m.initialised:

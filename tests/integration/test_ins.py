@@ -215,11 +215,19 @@ def test_jamming_raises_dead_reckoning_then_invalid_position_and_recovery(ins):
     assert e.t_mono - t_jam >= NOAID_TIMEOUT_S - GPS_PERIOD_S - 0.2
     inv = status.wait_for(lambda m: not m.horizontal_position_valid, 1.0, since=e.t_mono - 0.5)
     assert inv is not None
-    # PX4 gets NaN position and quality 0 now.
+    # PX4 gets quality 1 now: no position and no velocity (EKF2 must see the
+    # loss of horizontal aiding), the attitude still, with its variance
+    # inflated for EKF2's independent-noise assumption (after 4 s or more
+    # without a fix every message since carries the same dead-reckoned
+    # error: at least 50 Hz * 4 s = 200 times the INS variance, asserted
+    # with a factor 2 to spare for the status sample's timing).
     time.sleep(0.2)
     last_px4 = ins["px4"].latest()
-    assert all(math.isnan(p) for p in last_px4.position) and last_px4.quality == 0, last_px4
-
+    st = status.latest()
+    assert last_px4.quality == 1, last_px4
+    assert all(math.isnan(v) for v in (*last_px4.position, *last_px4.velocity)), last_px4
+    assert all(math.isfinite(v) for v in last_px4.q), last_px4
+    assert last_px4.orientation_variance[2] >= 100 * st.attitude_std[2] ** 2, (last_px4.orientation_variance, st.attitude_std)
     # Dead reckon for 12 s in all (longer than ins.gps.outage_reset_timeout_s,
     # 7 s by default); the covariance grows, and the error grows with it: the
     # true error stays inside 4 sigma (Markov bound as above).
