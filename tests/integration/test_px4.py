@@ -58,8 +58,9 @@ SETTLE_S = 10.0  # EKF2's start-up transient after EV fusion starts
 def loop(spare_domains):
     domain = next(spare_domains)
     t0 = time.monotonic()
-    node = NodeProcess(["--ros-args", "-p", "scenario:=stationary", "-p", "seed:=11"], domain)
+    # The kit first: a missing kit fails here, before anything is started.
     px4 = Px4Sitl({**README_EKF2, **SIH_AT_SCENARIO_ORIGIN}, domain_id=domain)
+    node = NodeProcess(["--ros-args", "-p", "scenario:=stationary", "-p", "seed:=11"], domain)
     dp = probe = None
     listeners = {}
     try:
