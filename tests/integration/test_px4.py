@@ -43,13 +43,20 @@ README_EKF2 = {
     # EKF2_EVA_NOISE, 0.01^2)): 0.0001 rad^2 lets the INS's heading variance through.
     "EKF2_EVA_NOISE": 0.0001,
     "EKF2_EV_QMIN": 1,
+    # The INS has already waited ins.gps.noaid_timeout_s (5 s) before it
+    # stops sending position and velocity; EKF2's own inertial dead
+    # reckoning of SIH is far worse than its eph says (5 eph 3.5 s after the
+    # INS stopped, in one run with the default 5 s), so EKF2 should not wait
+    # 5 s more before it declares the loss.
+    "EKF2_NOAID_TOUT": 1000000,
 }
 SIH_AT_SCENARIO_ORIGIN = {"SIH_LOC_LAT0": 473977420, "SIH_LOC_LON0": 85455940, "SIH_LOC_H0": 488.0}
 # EKF2's floors: EKF2_EVP_NOISE^2, EKF2_EVV_NOISE^2, max(EKF2_EVA_NOISE, 0.01^2).
 FLOOR_VAR = {"pos": 0.01**2, "vel": 0.01**2, "yaw": max(0.0001, 0.01**2)}
 
 FUSION_TIMEOUT_S = 90.0  # from PX4 start; measured 22-32 s on an idle 2-core machine
-JAM_S = 15.0  # > ins.gps.noaid_timeout_s (5 s) + EKF2_NOAID_TOUT (5 s) + margin, > outage_reset_timeout_s (7 s)
+NOAID_S = README_EKF2["EKF2_NOAID_TOUT"] / 1e6
+JAM_S = 12.0  # > ins.gps.noaid_timeout_s (5 s) + EKF2_NOAID_TOUT (1 s) + margin, > outage_reset_timeout_s (7 s)
 BAR = 3.0  # PX4's horizontal error at most BAR * eph while xy_valid
 SETTLE_S = 10.0  # EKF2's start-up transient after EV fusion starts
 
@@ -237,7 +244,7 @@ def test_jam_px4_error_within_3_eph_or_xy_invalid_then_recovers(loop):
     """GPS denied for JAM_S: the INS dead-reckons (quality 50, growing
     variances) and after its no-aiding timeout (5 s) sends no position and
     velocity (quality 1); EKF2 then has no horizontal aiding and sets
-    xy_valid false after EKF2_NOAID_TOUT (5 s), as on a GPS loss. The bar at
+    xy_valid false after EKF2_NOAID_TOUT (1 s here), as on a GPS loss. The bar at
     every PX4 sample of the jam: horizontal error <= 3 eph, or xy_valid
     false. Then the release: one reset, EKF2 back on EV."""
     px4, probe, odom, lpos, truth, flags = (loop[k] for k in ("px4", "probe", "odom", "lpos", "truth", "flags"))
@@ -289,10 +296,10 @@ def test_jam_px4_error_within_3_eph_or_xy_invalid_then_recovers(loop):
     assert worst[0] <= BAR, (f"PX4 horizontal error {worst[2][0]:.2f} m = {worst[0]:.2f} eph "
                              f"(eph {worst[2][1]:.2f} m) at {worst[1]:.1f} s into the jam with xy_valid")
     # EKF2 fuses EV height, position and velocity while the INS sends them;
-    # xy_valid false within EKF2_NOAID_TOUT (5 s) + 2 s after quality 1.
+    # xy_valid false within EKF2_NOAID_TOUT (1 s) + 2 s after quality 1.
     dr = [g.msg for g in flags.since(t_jam) if g.t_mono < t_jam + t_q1 - 0.3]
     assert dr and all(f.cs_ev_pos and f.cs_ev_vel and f.cs_ev_hgt for f in dr), "EV fusion stopped while dead reckoning"
-    assert t_invalid is not None and t_invalid <= t_q1 + 5.0 + 2.0, f"xy_valid false at {t_invalid} s (quality 1 at {t_q1:.1f} s)"
+    assert t_invalid is not None and t_invalid <= t_q1 + NOAID_S + 2.0, f"xy_valid false at {t_invalid} s (quality 1 at {t_q1:.1f} s)"
     # Release: EKF2 back on EV.
     back = lpos.wait_for(lambda m: m.xy_valid, 10.0, since=rst.t_mono)
     assert back is not None, "PX4 position not valid after the release"
