@@ -3,7 +3,8 @@
 #   1. cargo test --no-default-features   the pure core alone
 #   2. cargo test --lib --bins            the ROS adapter's tests (feature `ros`)
 #   3. cargo build                        the node binary
-#   4. the rclpy integration tests        pytest, inside a loopback-only network namespace
+#   4. the peer-comparison harness        Python unit tests (numpy venv .venv-peer)
+#   5. the rclpy integration tests        pytest, inside a loopback-only network namespace
 # Creates the Python venv (.venv-ros) first if it is missing.
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -21,6 +22,8 @@ step "cargo test --lib --bins (with the ros feature)"
 cargo test --lib --bins
 step "cargo build (node binary)"
 cargo build --bin ins_gps_sim
+step "peer-comparison harness (benches/peer/test.sh)"
+benches/peer/test.sh
 if [[ ! -x "$INS_GPS_SIM_VENV/bin/python" ]]; then
     step "Python venv for rclpy"
     tests/integration/setup_venv.sh "$INS_GPS_SIM_VENV"

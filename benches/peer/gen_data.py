@@ -290,8 +290,9 @@ def check_truth(sim, dec):
     rel = np.swapaxes(c[:-1], -1, -2) @ rot_exp((wie + wen) * dt) @ c[1:]
     dth_truth = rot_log(rel)
     att_res = (dth_truth - dec["dtheta_ref"]) / dt  # rad/s
-    # Velocity: dv^n = C_nb(mid) dv^b + (g - (2 w_ie + w_en) x v) dt.
-    cmid = c[:-1] @ rot_exp(0.5 * dth_truth)
+    # Velocity: dv^n = C_nb(mid) dv^b + (g - (2 w_ie + w_en) x v) dt, with
+    # C_nb(mid) half-way along the truth's rotation of the body in NED.
+    cmid = c[:-1] @ rot_exp(0.5 * rot_log(np.swapaxes(c[:-1], -1, -2) @ c[1:]))
     g = np.stack([np.zeros_like(latm), np.zeros_like(latm), normal_gravity(latm, hm)], axis=-1)
     dv_pred = np.einsum("nij,nj->ni", cmid, dec["dvel_ref"]) + (g - np.cross(2.0 * wie + wen, vm)) * dt
     vel_res = (np.diff(vel, axis=0) - dv_pred) / dt  # m/s^2

@@ -12,9 +12,11 @@ file for both; KF-GINS writes to its `outputpath`, replay to `--out`). CPU
 time is the process's user + system time from wait4(2) (the minimum over
 --repeat runs); the errors come from compare.py on both result files against
 the truth; the number of resets is the `resets N` of replay's summary line
-(KF-GINS has no reset: it never reinitialises). As a check of compare.py,
-replay's own RMSE (its replay_summary.csv, computed by the Rust code) must
-agree with compare.py's for our results.
+(KF-GINS has no reset: it never reinitialises). The timed replay runs read
+no truth (`--no-truth`), as KF-GINS reads none; one more run with the truth
+must give the same solution to the byte, and its own RMSE (replay_summary.csv,
+computed by the Rust code) must agree with compare.py's to 1e-3 (relative):
+a check of compare.py.
 """
 
 import argparse
@@ -82,26 +84,37 @@ def bench_case(case_dir, variant, a, out_root):
     # ours
     for label, states in OURS:
         odir = runs / f"ours-{states}"
+        cdir = runs / f"ours-{states}-truth"
+        log = runs / f"ours-{states}.log"
         cpu = []
+        # Timed runs as KF-GINS runs: no truth to read or compare with.
         for r in range(a.repeat):
-            cmd = [a.ours, "replay", str(options), "--states", states, "--out", str(odir), "--no-plot", "--quiet"]
-            rc, c, w, out = run(cmd, case_dir, runs / f"ours-{states}.log")
+            cmd = [a.ours, "replay", str(options), "--states", states, "--no-truth", "--out", str(odir), "--no-plot", "--quiet"]
+            rc, c, w, out = run(cmd, case_dir, log)
             if rc != 0:
-                raise SystemExit(f"run_bench: replay failed on {options} (exit {rc}); see {runs / f'ours-{states}.log'}")
+                raise SystemExit(f"run_bench: replay failed on {options} (exit {rc}); see {log}")
             cpu.append(c)
         m = re.search(r"\bresets (\d+)", out)
         if not m:
-            raise SystemExit(f"run_bench: no 'resets N' in replay's output ({runs / f'ours-{states}.log'})")
+            raise SystemExit(f"run_bench: no 'resets N' in replay's output ({log})")
+        # One more run with the truth, for replay's own error statistics;
+        # its solution must be the timed runs' to the byte.
+        cmd = [a.ours, "replay", str(options), "--states", states, "--out", str(cdir), "--no-plot", "--quiet"]
+        rc, _, _, _ = run(cmd, case_dir, runs / f"ours-{states}-truth.log")
+        if rc != 0:
+            raise SystemExit(f"run_bench: replay with the truth failed on {options} (exit {rc})")
+        if (cdir / "navresult.nav").read_bytes() != (odir / "navresult.nav").read_bytes():
+            raise SystemExit(f"run_bench: replay's solution differs between runs ({odir}, {cdir})")
         s = compare.summary(compare.read_nav(odir / "navresult.nav"), truth, outage)
         # Cross-check compare.py against replay's own (Rust) error statistics.
         own = {}
-        for line in (odir / "replay_summary.csv").read_text().splitlines()[1:]:
+        for line in (cdir / "replay_summary.csv").read_text().splitlines()[1:]:
             f = line.split(",")
             own[f[0]] = float(f[2])
         mine = dict(zip(["north", "east", "down", "v north", "v east", "v down", "roll", "pitch", "yaw"], s["pos_rmse_ned_m"] + s["vel_rmse_ned_m_s"] + s["att_rmse_rpy_deg"]))
         worst = max(abs(mine[k] - own[k]) / max(abs(own[k]), 1e-9) for k in mine)
         if worst > 1e-3:
-            raise SystemExit(f"run_bench: compare.py and replay disagree on the RMSE by {worst:.2g} (relative) for {odir}: {mine} vs {own}")
+            raise SystemExit(f"run_bench: compare.py and replay disagree on the RMSE by {worst:.2g} (relative) for {cdir}: {mine} vs {own}")
         cols[label] = {"summary": s, "cpu_s": min(cpu), "cpu_all_s": cpu, "resets": int(m.group(1)), "crosscheck_rel": worst}
     return {"case": meta, "variant": variant, "variant_desc": vdesc, "columns": cols}
 
@@ -146,6 +159,22 @@ def table(res):
     return "\n".join(lines)
 
 
+def summary_table(results):
+    """All cases in one table (the README's)."""
+    lines = [
+        "| case | filter | position RMSE N / E / D [m] | velocity RMSE N / E / D [m/s] | attitude RMSE roll / pitch / yaw [deg] | outage max horizontal [m] | resets | CPU [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        for name, x in r["columns"].items():
+            s = x["summary"]
+            lines.append(
+                f"| {r['case']['name']}, {r['variant']} | {name} | {fmt3(s['pos_rmse_ned_m'])} | {fmt3(s['vel_rmse_ned_m_s'], 3)} | "
+                f"{fmt3(s['att_rmse_rpy_deg'], 3)} | {s['outage_max_h_m']:.1f} | {'-' if x['resets'] is None else x['resets']} | {x['cpu_s']:.2f} |"
+            )
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True, type=Path)
@@ -175,8 +204,10 @@ def main():
             t = table(r)
             tables.append(t)
             print(t + "\n", flush=True)
+    st = summary_table(results)
+    print("### all cases\n\n" + st + "\n", flush=True)
     if a.markdown:
-        a.markdown.write_text("\n\n".join(tables) + "\n")
+        a.markdown.write_text("\n\n".join(tables) + "\n\n### all cases\n\n" + st + "\n")
     if a.json:
         a.json.write_text(json.dumps(results, indent=1) + "\n")
 
