@@ -327,8 +327,9 @@ def check_errors(case, sim, dec, gyro_b, accel_b):
     sa = case["accel_vrw_m_s_rt_h"] / 60.0 / math.sqrt(dt)
     wg = np.std(np.diff(ew, axis=0), axis=0) / math.sqrt(2.0) / sg
     wa = np.std(np.diff(ea, axis=0), axis=0) / math.sqrt(2.0) / sa
-    # Relative std error of a std from N differences (lag-1 correlated):
-    # about sqrt(3/4)/sqrt(N)... bounded by 1/sqrt(N); 6 of them.
+    # Relative standard error of that std: the differences have lag-1
+    # correlation -1/2, so var(s^2)/sigma^4 = (2/N)(1 + 2/4) = 3/N and the
+    # std's relative error is sqrt(3)/2/sqrt(N) < 1/sqrt(N); allow 6/sqrt(N).
     tol_w = 6.0 / math.sqrt(n)
     # Run mean - turn-on bias: white part sigma/sqrt(N) plus the Gauss-Markov
     # part, whose mean over T has std instab * sqrt(2 tau / T) (T >> tau).
