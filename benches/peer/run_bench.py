@@ -45,6 +45,7 @@ def run(cmd, cwd, log):
     with open(log, "w") as lf:
         p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=lf, stdin=subprocess.DEVNULL, text=True)
         out = p.stdout.read()
+        p.stdout.close()
         _, status, ru = os.wait4(p.pid, 0)
         p.returncode = os.waitstatus_to_exitcode(status)
         lf.write(out)
