@@ -4,7 +4,11 @@
 # nothing here passes or fails on the figures (it fails only when a step
 # breaks or a sanity check of the data fails).
 #
-#   benches/peer_compare.sh [--case NAME]... [--variant blind|known]... [--repeat N]
+#   benches/peer_compare.sh [--case NAME]... [--variant blind|known]... [--repeat N] [--gnss-seeds N]
+#
+# --gnss-seeds N also runs every filter on N more GNSS noise realisations
+# (same IMU data) and prints the spread of the figures and how often ours
+# beats KF-GINS.
 #
 # Steps (every product lands in git-ignored folders of the clone):
 #   1. .venv-peer/   Python venv with numpy (benches/peer/requirements.txt)
@@ -49,7 +53,7 @@ fi
 cases=()
 args=("$@")
 for ((i = 0; i < ${#args[@]}; i++)); do
-    if [[ ${args[i]} == --case ]]; then cases+=(--case "${args[i + 1]:-}"); fi
+    if [[ ${args[i]} == --case || ${args[i]} == --gnss-seeds ]]; then cases+=("${args[i]}" "${args[i + 1]:-}"); fi
 done
 nice "$py" benches/peer/gen_data.py --out "$PEER_DIR/data" "${cases[@]}"
 "$py" benches/peer/run_bench.py --data "$PEER_DIR/data" --kf-gins "$kfgins" --ours "$ours" \

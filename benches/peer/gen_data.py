@@ -2,7 +2,7 @@
 """Data sets for the side-by-side comparison with KF-GINS, made with
 gnss-ins-sim (Aceinna, MIT licence; used from its source tree, not vendored).
 
-    gen_data.py --out DIR [--case NAME ...] [--force]
+    gen_data.py --out DIR [--case NAME ...] [--gnss-seeds N] [--force]
 
 For every case, DIR/NAME/ gets, in the KF-GINS text formats (NED navigation
 frame, FRD body frame, GPS seconds of week):
@@ -16,6 +16,8 @@ frame, FRD body frame, GPS seconds of week):
     imu_known.txt, options_known.yaml
                    the "bias known" variant: turn-on biases subtracted from
                    the increments, initial bias std = the in-run std
+    gnss_sK.txt, options_sK.yaml, options_known_sK.yaml (--gnss-seeds N,
+                   K = 1..N): more GNSS noise realisations, same IMU data
     case.json      what was simulated: error parameters, the turn-on biases
                    the filters are not told, seeds, outage, the sanity checks
 
@@ -99,6 +101,24 @@ CASES = {
         "corr_s": 100.0,
         "scale_std_ppm": 1000.0,
         "gnss_hz": 5.0,
+        "gnss_std_m": [1.0, 1.0, 2.0],
+        "seed": 16405,
+    },
+    # The same IMU, errors and seed (so the same turn-on biases and IMU
+    # noise) with 1 Hz GNSS: the lower end of a consumer receiver's rate.
+    "adis16405_1hz": {
+        "title": "ADIS16405-class IMU (consumer-grade MEMS), 1 Hz GNSS",
+        "datasheet": "Analog Devices ADIS16405, typical",
+        "closest_builtin": "low-accuracy (10 deg/h, 0.75 deg/sqrt(h), 0.2 mg, 0.05 m/s/sqrt(h)), noisier here",
+        "gyro_arw_deg_rt_h": 2.0,
+        "gyro_instab_deg_h": 25.2,
+        "gyro_turnon_deg_s": 3.0,
+        "accel_vrw_m_s_rt_h": 0.2,
+        "accel_instab_mg": 0.2,
+        "accel_turnon_mg": 50.0,
+        "corr_s": 100.0,
+        "scale_std_ppm": 1000.0,
+        "gnss_hz": 1.0,
         "gnss_std_m": [1.0, 1.0, 2.0],
         "seed": 16405,
     },
@@ -194,8 +214,9 @@ def gnss_ins_sim_path():
     return p.resolve()
 
 
-def fingerprint(name, case, gis):
+def fingerprint(name, case, gis, gnss_seeds):
     h = hashlib.sha256()
+    h.update(f"gnss_seeds={gnss_seeds}".encode())
     h.update(Path(__file__).read_bytes())
     h.update(MOTION.read_bytes())
     h.update(json.dumps(case, sort_keys=True).encode())
@@ -249,6 +270,8 @@ def simulate(case, gis):
         "accel": np.asarray(d.accel.data[0]),
         "gps_time": np.asarray(d.gps_time.data),
         "gps": np.asarray(d.gps.data[0]),  # lat, lon [rad], h, vN, vE, vD
+        "ref_gps": np.asarray(d.ref_gps.data),
+        "gps_err": imu.gps_err,
     }
     return out, gyro_b, accel_b
 
@@ -374,10 +397,26 @@ def check_errors(case, sim, dec, gyro_b, accel_b):
 # ------------------------------------------------------------ writing
 
 
-def write_case(name, case, out, gis, force):
+def set_key(lines, key, value):
+    """The options lines with `key: value` replaced."""
+    return [f"{key}: {value}" if ln.startswith(f"{key}:") else ln for ln in lines]
+
+
+def write_gnss(path, t_gps, gps, std, outage):
+    """A GNSS file without the fixes of the outage; returns the fixes kept."""
+    kept = 0
+    with open(path, "w") as f:
+        for t, g in zip(t_gps, gps):
+            if not (outage[0] <= t < outage[1]):
+                f.write(f"{t:.9f} {math.degrees(g[0]):.12f} {math.degrees(g[1]):.12f} {g[2]:.8f} {std[0]:.8f} {std[1]:.8f} {std[2]:.8f}\n")
+                kept += 1
+    return kept
+
+
+def write_case(name, case, out, gis, force, gnss_seeds=0):
     d = out / name
     meta_path = d / "case.json"
-    fp = fingerprint(name, case, gis)
+    fp = fingerprint(name, case, gis, gnss_seeds)
     if not force and meta_path.is_file():
         try:
             meta = json.loads(meta_path.read_text())
@@ -493,6 +532,22 @@ def write_case(name, case, out, gis, force):
             line = "# the initial bias std is the in-run one."
         known.append(line)
     (d / "options_known.yaml").write_text("\n".join(known) + "\n")
+    # More GNSS noise realisations (gnss-ins-sim's own GNSS model on the same
+    # reference, seeds seed * 1000 + k), the IMU data unchanged: for the
+    # spread of the figures over GNSS noise.
+    if gnss_seeds:
+        sys.path.insert(0, str(gis))
+        from gnss_ins_sim.pathgen import pathgen  # noqa: E402
+    for k in range(1, gnss_seeds + 1):
+        np.random.seed(case["seed"] * 1000 + k)
+        gk = pathgen.gps_gen(sim["ref_gps"], sim["gps_err"], 0)
+        write_gnss(d / f"gnss_s{k}.txt", t_gps, gk, std, (o0, o1))
+        for src, stem, kf in ((opts, "options", "kf-gins"), (known, "options_known", "kf-gins-known")):
+            kd = d / f"{kf}-s{k}"
+            kd.mkdir(exist_ok=True)
+            lines = set_key(src, "gnsspath", f'"{(d / f"gnss_s{k}.txt").resolve()}"')
+            lines = set_key(lines, "outputpath", f'"{kd.resolve()}"')
+            (d / f"{stem}_s{k}.yaml").write_text("\n".join(lines) + "\n")
     meta = {
         "name": name,
         "fingerprint": fp,
@@ -511,6 +566,7 @@ def write_case(name, case, out, gis, force):
         "outage_sow": [o0, o1],
         "gnss_lines_full": int(len(t_gps)),
         "gnss_lines": kept,
+        "gnss_seeds": gnss_seeds,
         "turnon_gyro_bias_deg_s": (gyro_b / 3600.0).tolist(),
         "turnon_accel_bias_mg": (accel_b / (1e-3 * G0)).tolist(),
         "max_speed_m_s": float(np.linalg.norm(vel, axis=1).max()),
@@ -535,12 +591,15 @@ def main():
     ap.add_argument("--out", required=True, type=Path, help="output folder (one sub-folder per case)")
     ap.add_argument("--case", action="append", choices=sorted(CASES), help="case to make (repeatable; default all)")
     ap.add_argument("--force", action="store_true", help="regenerate even when up to date")
+    ap.add_argument("--gnss-seeds", type=int, default=0, help="also write N more GNSS noise realisations (gnss_sK.txt, options*_sK.yaml)")
     a = ap.parse_args()
+    if a.gnss_seeds < 0:
+        sys.exit("gen_data: --gnss-seeds must be >= 0")
     gis = gnss_ins_sim_path()
     a.out.mkdir(parents=True, exist_ok=True)
     bad = []
     for name in a.case or sorted(CASES):
-        m = write_case(name, CASES[name], a.out.resolve(), gis, a.force)
+        m = write_case(name, CASES[name], a.out.resolve(), gis, a.force, a.gnss_seeds)
         tc, ec = m["truth_check"], m["error_check"]
         print(
             f"gen_data: {name}: {m['imu_lines']} IMU lines, {m['duration_s']:.0f} s, {m['gnss_lines']} of {m['gnss_lines_full']} GNSS fixes; "

@@ -117,7 +117,68 @@ def bench_case(case_dir, variant, a, out_root):
         if worst > 1e-3:
             raise SystemExit(f"run_bench: compare.py and replay disagree on the RMSE by {worst:.2g} (relative) for {cdir}: {mine} vs {own}")
         cols[label] = {"summary": s, "cpu_s": min(cpu), "cpu_all_s": cpu, "resets": int(m.group(1)), "crosscheck_rel": worst}
-    return {"case": meta, "variant": variant, "variant_desc": vdesc, "columns": cols}
+    res = {"case": meta, "variant": variant, "variant_desc": vdesc, "columns": cols}
+    if a.gnss_seeds:
+        res["spread"] = spread(case_dir, variant, meta, a, runs, truth, outage, cols)
+    return res
+
+
+def spread(case_dir, variant, meta, a, runs, truth, outage, cols):
+    """The figures over GNSS noise realisations: the main one and seeds 1..N."""
+    if meta.get("gnss_seeds", 0) < a.gnss_seeds:
+        raise SystemExit(f"run_bench: {case_dir} has {meta.get('gnss_seeds', 0)} GNSS seeds, {a.gnss_seeds} asked (gen_data.py --gnss-seeds)")
+    stem = VARIANTS[variant][0][: -len(".yaml")]
+    per = {name: [c["summary"] | {"resets": c["resets"]}] for name, c in cols.items()}
+    for k in range(1, a.gnss_seeds + 1):
+        options = case_dir / f"{stem}_s{k}.yaml"
+        kdir = Path(yaml_value(options, "outputpath"))
+        kdir.mkdir(parents=True, exist_ok=True)
+        knav = kdir / "KF_GINS_Navresult.nav"
+        if knav.exists():
+            knav.unlink()
+        rc, _, _, out = run([a.kf_gins, str(options)], case_dir, runs / f"kf-gins-s{k}.log")
+        if rc != 0 or not knav.is_file() or "Process Finish" not in out:
+            raise SystemExit(f"run_bench: KF-GINS failed on {options} (exit {rc})")
+        per["KF-GINS"].append(compare.summary(compare.read_nav(knav), truth, outage) | {"resets": None})
+        for label, states in OURS:
+            odir = runs / f"ours-{states}-s{k}"
+            cmd = [a.ours, "replay", str(options), "--states", states, "--no-truth", "--out", str(odir), "--no-plot", "--quiet"]
+            rc, _, _, out = run(cmd, case_dir, runs / f"ours-{states}-s{k}.log")
+            m = re.search(r"\bresets (\d+)", out)
+            if rc != 0 or not m:
+                raise SystemExit(f"run_bench: replay failed on {options} (exit {rc})")
+            per[label].append(compare.summary(compare.read_nav(odir / "navresult.nav"), truth, outage) | {"resets": int(m.group(1))})
+    return per
+
+
+def spread_table(res):
+    per = res["spread"]
+    n = len(next(iter(per.values())))
+    k = per["KF-GINS"]
+    lines = [
+        f"Over {n} GNSS noise realisations (the one above and gen_data.py's seeds 1..{n - 1}; the IMU data the same): mean (min-max)",
+        "",
+        "| filter | horizontal RMSE [m] | down RMSE [m] | yaw RMSE [deg] | outage max horizontal [m] | resets | better than KF-GINS: horizontal RMSE, outage max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def mm(xs, nd):
+        return f"{sum(xs) / len(xs):.{nd}f} ({min(xs):.{nd}f}-{max(xs):.{nd}f})"
+
+    for name, rs in per.items():
+        h = [r["pos_rmse_h_m"] for r in rs]
+        d = [r["pos_rmse_ned_m"][2] for r in rs]
+        y = [r["att_rmse_rpy_deg"][2] for r in rs]
+        o = [r["outage_max_h_m"] for r in rs]
+        resets = "-" if rs[0]["resets"] is None else mm([r["resets"] for r in rs], 1)
+        if name == "KF-GINS":
+            wins = "-"
+        else:
+            wh = sum(r["pos_rmse_h_m"] < q["pos_rmse_h_m"] for r, q in zip(rs, k))
+            wo = sum(r["outage_max_h_m"] < q["outage_max_h_m"] for r, q in zip(rs, k))
+            wins = f"{wh} of {n}, {wo} of {n}"
+        lines.append(f"| {name} | {mm(h, 2)} | {mm(d, 2)} | {mm(y, 3)} | {mm(o, 1)} | {resets} | {wins} |")
+    return "\n".join(lines)
 
 
 def fmt3(v, nd=2):
@@ -157,6 +218,8 @@ def table(res):
     n = cols[names[0]]["summary"]["epochs"]
     lines.append("")
     lines.append(f"Epochs compared: {n} per filter (every IMU line after the first).")
+    if "spread" in res:
+        lines += ["", spread_table(res)]
     return "\n".join(lines)
 
 
@@ -185,11 +248,14 @@ def main():
     ap.add_argument("--case", action="append")
     ap.add_argument("--variant", action="append", choices=sorted(VARIANTS))
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--gnss-seeds", type=int, default=0, help="also run on N more GNSS noise realisations and print the spread")
     ap.add_argument("--markdown", type=Path)
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     if a.repeat < 1:
         sys.exit("run_bench: --repeat must be >= 1")
+    if a.gnss_seeds < 0:
+        sys.exit("run_bench: --gnss-seeds must be >= 0")
     cases = a.case or sorted(p.name for p in a.data.iterdir() if (p / "case.json").is_file())
     if not cases:
         sys.exit(f"run_bench: no case in {a.data} (run gen_data.py first)")
