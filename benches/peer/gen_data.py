@@ -214,9 +214,8 @@ def gnss_ins_sim_path():
     return p.resolve()
 
 
-def fingerprint(name, case, gis, gnss_seeds):
+def fingerprint(name, case, gis):
     h = hashlib.sha256()
-    h.update(f"gnss_seeds={gnss_seeds}".encode())
     h.update(Path(__file__).read_bytes())
     h.update(MOTION.read_bytes())
     h.update(json.dumps(case, sort_keys=True).encode())
@@ -416,11 +415,11 @@ def write_gnss(path, t_gps, gps, std, outage):
 def write_case(name, case, out, gis, force, gnss_seeds=0):
     d = out / name
     meta_path = d / "case.json"
-    fp = fingerprint(name, case, gis, gnss_seeds)
+    fp = fingerprint(name, case, gis)
     if not force and meta_path.is_file():
         try:
             meta = json.loads(meta_path.read_text())
-            if meta.get("fingerprint") == fp and all((d / f).is_file() for f in ("imu.txt", "imu_known.txt", "gnss.txt", "truth.nav", "options.yaml", "options_known.yaml")):
+            if meta.get("fingerprint") == fp and meta.get("gnss_seeds", 0) >= gnss_seeds and all((d / f).is_file() for f in ("imu.txt", "imu_known.txt", "gnss.txt", "truth.nav", "options.yaml", "options_known.yaml")):
                 print(f"gen_data: {name}: up to date ({d})", file=sys.stderr)
                 return meta
         except ValueError:

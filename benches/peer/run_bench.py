@@ -239,6 +239,32 @@ def summary_table(results):
     return "\n".join(lines)
 
 
+def summary_spread_table(results):
+    """All cases over the GNSS noise realisations, in one table."""
+    lines = [
+        "| case | filter | horizontal RMSE [m] | down RMSE [m] | yaw RMSE [deg] | outage max horizontal [m] | resets | better than KF-GINS (horizontal RMSE, outage max) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        if "spread" not in r:
+            continue
+        k = r["spread"]["KF-GINS"]
+        n = len(k)
+        for name, rs in r["spread"].items():
+            def mean(f):
+                return sum(f(x) for x in rs) / n
+            wins = "-" if name == "KF-GINS" else (
+                f"{sum(x['pos_rmse_h_m'] < q['pos_rmse_h_m'] for x, q in zip(rs, k))}, "
+                f"{sum(x['outage_max_h_m'] < q['outage_max_h_m'] for x, q in zip(rs, k))} of {n}"
+            )
+            resets = "-" if rs[0]["resets"] is None else f"{mean(lambda x: x['resets']):.1f}"
+            lines.append(
+                f"| {r['case']['name']}, {r['variant']} | {name} | {mean(lambda x: x['pos_rmse_h_m']):.2f} | {mean(lambda x: x['pos_rmse_ned_m'][2]):.2f} | "
+                f"{mean(lambda x: x['att_rmse_rpy_deg'][2]):.3f} | {mean(lambda x: x['outage_max_h_m']):.1f} | {resets} | {wins} |"
+            )
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True, type=Path)
@@ -271,10 +297,12 @@ def main():
             t = table(r)
             tables.append(t)
             print(t + "\n", flush=True)
-    st = summary_table(results)
-    print("### all cases\n\n" + st + "\n", flush=True)
+    st = "### all cases\n\n" + summary_table(results) + "\n"
+    if a.gnss_seeds:
+        st += f"\n### all cases, mean over {a.gnss_seeds + 1} GNSS noise realisations\n\n" + summary_spread_table(results) + "\n"
+    print(st, flush=True)
     if a.markdown:
-        a.markdown.write_text("\n\n".join(tables) + "\n\n### all cases\n\n" + st + "\n")
+        a.markdown.write_text("\n\n".join(tables) + "\n\n" + st)
     if a.json:
         a.json.write_text(json.dumps(results, indent=1) + "\n")
 
