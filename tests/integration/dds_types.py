@@ -34,6 +34,7 @@ from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.types import array, float32, float64, int8, int32, uint8, uint32, uint64  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
 
 
 @dataclass
@@ -118,7 +119,7 @@ class DdsListener:
     def __init__(self, participant: DomainParticipant, topic: str, idl_type, best_effort: bool = True):
         self.topic_name = topic
         self.topic = Topic(participant, topic, idl_type)
-        rel = Policy.Reliability.BestEffort if best_effort else Policy.Reliability.Reliable(max_blocking_time=0.1)
+        rel = Policy.Reliability.BestEffort if best_effort else Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
         self.reader = DataReader(participant, self.topic, qos=Qos(rel, Policy.History.KeepLast(200), Policy.Durability.Volatile))
         self.items = deque(maxlen=100_000)
         self.lock = threading.Lock()
