@@ -115,6 +115,8 @@ def test_plot_of_a_px4_field_and_clear_errors(shared_node, base_domain):
     assert r.returncode == 1 and "no field 'w'" in r.stderr and "x, y, z" in r.stderr, r.stderr
     r = run_tool("--timeout", "1", "echo", "/no/such/topic", domain=base_domain)
     assert r.returncode == 1 and "topic /no/such/topic not found within 1.0 s" in r.stderr, r.stderr
+    r = run_tool("--node", "/nobody", "--timeout", "1", "list", domain=base_domain)
+    assert r.returncode == 1 and "node /nobody not found within 1.0 s" in r.stderr, r.stderr
 
 
 @pytest.mark.parametrize("args, message", [
