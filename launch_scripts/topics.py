@@ -498,6 +498,9 @@ def main(argv=None) -> int:
     except Fail as e:
         print(f"topics.py: {e}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # e.g. `topics.py echo ... | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     finally:
         ins.close()
 
