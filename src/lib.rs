@@ -31,6 +31,7 @@ pub mod config;
 pub mod earth;
 pub mod frames;
 pub mod ins;
+pub mod logging;
 pub mod plot;
 pub mod rng;
 pub mod sim;

@@ -66,17 +66,13 @@ fn offline_command(args: &[String]) -> Option<ins_gps_sim::cli::Command> {
     }
 }
 
-fn init_logging(launch: &LaunchArgs) {
-    // ros2-client and RustDDS log through `log`; tracing-subscriber forwards
-    // it. Their info level is chatty (one line per parameter request), and
-    // RustDDS warns about every datagram above 1500 bytes.
-    const DEFAULT: &str = "rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn";
-    let filter = match (std::env::var("RUST_LOG"), launch.log_level()) {
-        (Ok(f), _) => tracing_subscriber::EnvFilter::new(f),
-        (Err(_), Some(level)) => tracing_subscriber::EnvFilter::new(format!("{},{DEFAULT}", level.to_ascii_lowercase())),
-        (Err(_), None) => tracing_subscriber::EnvFilter::new(format!("info,{DEFAULT}")),
-    };
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+/// The log filter from `RUST_LOG` or `--log-level`, refused when malformed
+/// (see `ins_gps_sim::logging`).
+fn init_logging(launch: &LaunchArgs) -> Result<(), String> {
+    let rust_log = std::env::var("RUST_LOG").ok();
+    let directives = ins_gps_sim::logging::filter_directives(rust_log.as_deref(), launch.log_level())?;
+    ins_gps_sim::logging::init(&directives);
+    Ok(())
 }
 
 #[cfg(feature = "ros")]
@@ -88,6 +84,11 @@ fn run_node(launch: &LaunchArgs, cfg: ins_gps_sim::config::SimConfig) -> ExitCod
     };
     match ins_gps_sim::ros::run(cfg, id) {
         Ok(()) => ExitCode::SUCCESS,
+        // A bad ROS_DOMAIN_ID or discovery range is bad input, like a bad option.
+        Err(e @ ins_gps_sim::ros::NodeError::Env(_)) => {
+            eprintln!("ins_gps_sim: {e}");
+            ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("ins_gps_sim: {e}");
             ExitCode::FAILURE
@@ -114,7 +115,10 @@ fn main() -> ExitCode {
         }
     };
     let cli = Cli::parse_from(std::iter::once("ins_gps_sim".to_string()).chain(launch.rest.iter().cloned()));
-    init_logging(&launch);
+    if let Err(e) = init_logging(&launch) {
+        eprintln!("ins_gps_sim: {e}");
+        return ExitCode::from(2);
+    }
     // A malformed params or SDF file stops here, with file, element and reason.
     let cfg = match build_config(&launch) {
         Ok(c) => c,

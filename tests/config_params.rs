@@ -304,3 +304,31 @@ fn ins_filter_parameters_parse_reject_and_say_which_are_live() {
     params::apply_runtime(&mut c3, "ins.gps.gate_sigma", &ParamValue::Double(3.0)).unwrap();
     assert_eq!(c3.ins.gate_sigma, 3.0);
 }
+
+#[test]
+fn noaid_timeout_below_dead_reckoning_timeout_is_refused_with_the_reason() {
+    // At run time: the value would not be in effect (the filter refuses it), so
+    // the registry refuses it, names both parameters, and keeps the old value.
+    let mut cfg = SimConfig::default();
+    let before = cfg.clone();
+    let e = params::apply_runtime(&mut cfg, "ins.gps.noaid_timeout_s", &ParamValue::Double(0.5)).unwrap_err();
+    assert!(e.contains("ins.gps.noaid_timeout_s") && e.contains("ins.gps.dead_reckoning_timeout_s") && e.contains("keeping 5.0"), "{e}");
+    assert_eq!(cfg, before);
+    params::validate_runtime(&cfg, "ins.gps.dead_reckoning_timeout_s", &ParamValue::Double(6.0)).unwrap_err();
+    // Equal is fine; lowering both in the right order is fine.
+    params::apply_runtime(&mut cfg, "ins.gps.dead_reckoning_timeout_s", &ParamValue::Double(0.5)).unwrap();
+    params::apply_runtime(&mut cfg, "ins.gps.noaid_timeout_s", &ParamValue::Double(0.5)).unwrap();
+    // At start-up the final combination is checked (the order inside a file does not matter).
+    let v = |n: &str, x: f64| (n.to_string(), ParamValue::Double(x));
+    let e = ins_gps_sim::config::args::build_config_from_values(&[v("ins.gps.noaid_timeout_s", 0.5)]).unwrap_err().to_string();
+    assert!(e.contains("must be at least ins.gps.dead_reckoning_timeout_s"), "{e}");
+    ins_gps_sim::config::args::build_config_from_values(&[v("ins.gps.noaid_timeout_s", 2.0), v("ins.gps.dead_reckoning_timeout_s", 2.0)]).unwrap();
+}
+
+#[test]
+fn use_sim_time_is_start_up_only() {
+    let cfg = SimConfig::default();
+    let e = params::validate_runtime(&cfg, "use_sim_time", &ParamValue::Bool(true)).unwrap_err();
+    assert!(e.contains("can only be set at start-up") && e.contains("keeping false"), "{e}");
+    params::validate_runtime(&cfg, "use_sim_time", &ParamValue::Bool(false)).unwrap();
+}

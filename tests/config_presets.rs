@@ -194,3 +194,16 @@ fn user_preset_files_and_their_errors() {
     assert!(e.contains("/nonexistent/p.yaml") && e.contains("cannot read"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_ideal_preset_has_no_error_term_at_all() {
+    use ins_gps_sim::config::NoiseParams;
+    let zero = NoiseParams { mean: 0.0, stddev: 0.0, bias_mean: 0.0, bias_stddev: 0.0, dynamic_bias_stddev: 0.0, dynamic_bias_correlation_time: 0.0, precision: 0.0 };
+    for rate in [100.0, 1000.0] {
+        let m = presets::preset_for_seed("ideal", rate, 5).unwrap();
+        assert_eq!((m.gyro, m.accel), ([zero; 3], [zero; 3]), "{rate} Hz");
+        assert!(m.gyro_errors.scale_factor.iter().chain(m.gyro_errors.misalignment.iter()).all(|x| *x == 0.0));
+        assert!(m.accel_errors.scale_factor.iter().chain(m.accel_errors.misalignment.iter()).all(|x| *x == 0.0));
+        assert!(m.gyro_g_sensitivity.iter().all(|x| *x == 0.0));
+    }
+}

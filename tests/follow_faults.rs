@@ -452,3 +452,40 @@ fn huge_forward_jump_is_reanchored() {
     let imu = ImuTruthSample { stamp_ns: stamp(0.0) + JUMP, angular_velocity: Vector3::zeros(), linear_acceleration: Vector3::zeros() };
     assert_eq!(f.handle().push_imu(&imu), Ok(Accepted::Ignored));
 }
+
+/// GIVEN a stream reported stale (1 s behind), WHEN it catches up with its
+/// backlog (samples already older than the timeout when they arrive, checked
+/// in between as the diagnostics timer does), THEN it stays one stale
+/// episode (no flapping: the flag was cleared by each old sample before, and
+/// one 1 s lag gave 40 episodes), and it ends with the first fresh sample.
+#[test]
+fn a_lagging_stream_catching_up_is_one_stale_episode() {
+    let follow = FollowTruth::new(&cfg()).unwrap();
+    let h = follow.handle();
+    for t in sample_times(0.0, 2.0) {
+        h.push_odometry(&odo(t)).unwrap();
+    }
+    let timeout_ns = (cfg().timeout_s * 1e9) as i64;
+    // ROS time runs on to 4.0 s while nothing arrives: stale once.
+    let mut now = stamp(4.0);
+    assert!(h.check_stale(now).is_some());
+    // The backlog 2.02 .. 3.5 s arrives over the next 0.08 s, 10 samples per
+    // check; each sample is older than the timeout at arrival.
+    let backlog = sample_times(2.02, 3.5);
+    for chunk in backlog.chunks(10) {
+        for &t in chunk {
+            let a = h.push_odometry(&odo(t)).unwrap();
+            assert!(!matches!(a, Accepted::Resumed { .. }), "an old sample does not resume the stream: {a:?}");
+            assert!(h.status().stale);
+        }
+        now += 10_000_000;
+        assert_eq!(h.check_stale(now), None, "no new episode while catching up");
+    }
+    // The first fresh sample (within the timeout of the last check) ends it.
+    let t_fresh = 3.9;
+    assert!(i128::from(now) - i128::from(stamp(t_fresh)) <= i128::from(timeout_ns));
+    let a = h.push_odometry(&odo(t_fresh)).unwrap();
+    assert!(matches!(a, Accepted::Resumed { .. }), "{a:?}");
+    assert!(!h.status().stale);
+    assert_eq!(h.counters().stale_episodes, 1);
+}

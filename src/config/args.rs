@@ -251,6 +251,13 @@ fn build_from(settings: Vec<Setting>) -> Result<SimConfig, ConfigError> {
     for s in settings.iter().filter(|s| !SOURCE_KEYS.contains(&s.name.as_str())) {
         params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(r))?;
     }
+    if let Err(r) = params::check_consistency(&cfg) {
+        // Blame the setting of either timeout that came last.
+        return Err(match settings.iter().rev().find(|s| s.name == "ins.gps.noaid_timeout_s" || s.name == "ins.gps.dead_reckoning_timeout_s") {
+            Some(s) => s.err(r),
+            None => ConfigError::CommandLine { param: "ins.gps.noaid_timeout_s".into(), reason: r },
+        });
+    }
     Ok(cfg)
 }
 

@@ -83,6 +83,9 @@ pub struct GpsConfig {
     pub jam_mode: JamMode,
     /// Satellites reported when not jammed (PX4 SIM_GPS_USED default 10).
     pub num_sats: u8,
+    /// `gps_ideal`: no noise at all (fixes equal the truth, zero std
+    /// reported), whatever the `*_std` values; jamming still applies.
+    pub ideal: bool,
 }
 
 impl Default for GpsConfig {
@@ -95,6 +98,7 @@ impl Default for GpsConfig {
             jam: false,
             jam_mode: JamMode::Denied,
             num_sats: 10,
+            ideal: false,
         }
     }
 }
@@ -224,12 +228,17 @@ pub struct TruthConfig {
     pub resample_to_imu_rate: bool,
     /// Age of the newest truth sample after which the stream is reported
     /// stale, and the length of a consistent backward run of stamps after
-    /// which the stream counts as restarted \[s\].
+    /// which the stream counts as restarted \[s of ROS time: simulated time
+    /// with `use_sim_time`, so at N x real time it lasts timeout_s / N of
+    /// wall time\].
     pub timeout_s: f64,
     /// Full width of the local polynomial fit used to differentiate the truth \[s\].
     pub smoothing_window_s: f64,
     /// Degree of that polynomial (2..=4; 3 by default).
     pub smoothing_degree: u32,
+    /// Read the truth topics RELIABLE (false: BEST_EFFORT, which matches
+    /// any writer). ros_gz_bridge writes RELIABLE, KEEP_LAST 10 by default.
+    pub reliable: bool,
 }
 
 impl Default for TruthConfig {
@@ -250,6 +259,7 @@ impl Default for TruthConfig {
             timeout_s: 0.2,
             smoothing_window_s: 0.08,
             smoothing_degree: 3,
+            reliable: false,
         }
     }
 }
@@ -331,7 +341,13 @@ pub struct InsSettings {
     pub fuse_velocity: bool,
     /// Fuse the GPS height.
     pub fuse_vertical: bool,
-    /// Quality checks (PX4 EKF2_REQ_EPH, _EPV, _SACC, _NSATS); 0 = off.
+    /// Apply PX4 EKF2's GPS quality checks (the `req_*` limits below). Off by
+    /// default: a noise study wants a noisy GPS fused with its honest
+    /// covariance, not refused (issue 12); on, a fix worse than the limits is
+    /// not used, as in EKF2.
+    pub quality_checks: bool,
+    /// Quality checks (PX4 EKF2_REQ_EPH, _EPV, _SACC, _NSATS), applied when
+    /// `quality_checks` is on; 0 = that check off.
     pub req_eph_m: f64,
     pub req_epv_m: f64,
     pub req_sacc_m_s: f64,
@@ -369,6 +385,7 @@ impl Default for InsSettings {
             gate_sigma: 5.0,
             fuse_velocity: true,
             fuse_vertical: true,
+            quality_checks: false,
             req_eph_m: 3.0,
             req_epv_m: 5.0,
             req_sacc_m_s: 0.5,

@@ -471,12 +471,26 @@ fn runtime_gate(p: &Param, cfg: &SimConfig, value: &ParamValue) -> Result<(), St
     }
 }
 
+/// Rules between parameters that no single value can break on its own:
+/// `ins.gps.noaid_timeout_s` >= `ins.gps.dead_reckoning_timeout_s` (the
+/// filter refuses the opposite and would keep its old settings).
+pub fn check_consistency(cfg: &SimConfig) -> Result<(), String> {
+    if cfg.ins.noaid_timeout_s < cfg.ins.dead_reckoning_timeout_s {
+        return Err(format!(
+            "ins.gps.noaid_timeout_s ({}) must be at least ins.gps.dead_reckoning_timeout_s ({}): the horizontal position cannot become invalid before dead reckoning starts",
+            fmt_f64(cfg.ins.noaid_timeout_s),
+            fmt_f64(cfg.ins.dead_reckoning_timeout_s)
+        ));
+    }
+    Ok(())
+}
+
 /// Check a change requested while running: start-up-only parameters may only
-/// be "set" to their current value.
+/// be "set" to their current value, and the result must pass
+/// [`check_consistency`].
 pub fn validate_runtime(cfg: &SimConfig, name: &str, value: &ParamValue) -> Result<(), String> {
-    let p = find(name).ok_or_else(|| unknown(name))?;
-    runtime_gate(p, cfg, value)?;
-    validate(cfg, name, value)
+    let mut next = cfg.clone();
+    apply_runtime(&mut next, name, value)
 }
 
 /// [`validate_runtime`], then set. On `Err` the configuration is unchanged.
@@ -484,9 +498,13 @@ pub fn apply_runtime(cfg: &mut SimConfig, name: &str, value: &ParamValue) -> Res
     let p = find(name).ok_or_else(|| unknown(name))?;
     runtime_gate(p, cfg, value)?;
     if !p.runtime {
-        return Ok(()); // same value: nothing to do (and no file reload)
+        return validate(cfg, name, value); // same value: nothing to do (and no file reload)
     }
-    apply(cfg, name, value)
+    let mut next = cfg.clone();
+    apply(&mut next, name, value)?;
+    check_consistency(&next).map_err(|e| format!("{name}: {e}{}", keeping(p, cfg)))?;
+    *cfg = next;
+    Ok(())
 }
 
 /// Check that every current value of the parameters whose names start with
@@ -768,6 +786,12 @@ fn gps_params() -> Vec<Param> {
             |c| i64::from(c.gps.num_sats),
             |c, v| c.gps.num_sats = v.clamp(0, 50) as u8,
         ),
+        Param::boolean(
+            "gps_ideal",
+            "Noise-free GPS: fixes equal the truth (of the antenna) and report zero std, whatever SIM_GPS_*_STD say (they keep their values); jamming still applies",
+            |c| c.gps.ideal,
+            |c, v| c.gps.ideal = v,
+        ),
     ]
 }
 
@@ -908,11 +932,17 @@ fn ins_filter_params() -> Vec<Param> {
         ),
         Param::boolean("ins.gps.fuse_velocity", "Fuse the GPS velocity", |c| c.ins.fuse_velocity, |c, v| c.ins.fuse_velocity = v),
         Param::boolean("ins.gps.fuse_vertical", "Fuse the GPS height", |c| c.ins.fuse_vertical, |c, v| c.ins.fuse_vertical = v),
+        Param::boolean(
+            "ins.gps.quality_checks",
+            "Apply PX4 EKF2's GPS quality checks (ins.gps.req_eph_m, req_epv_m, req_sacc_m_s, req_nsats): a fix worse than them is not fused, and /diagnostics and ins/status say which limit it broke. Off by default: a noisy GPS is fused with its honest covariance",
+            |c| c.ins.quality_checks,
+            |c, v| c.ins.quality_checks = v,
+        ),
         Param::double(
             "ins.gps.req_eph_m",
             "m",
             (0.0, 1000.0),
-            "GPS quality check: largest horizontal accuracy eph used (EKF2_REQ_EPH); 0 = off",
+            "GPS quality check: largest horizontal accuracy eph used (EKF2_REQ_EPH); 0 = off; used when ins.gps.quality_checks is true",
             |c| c.ins.req_eph_m,
             |c, v| c.ins.req_eph_m = v,
         ),
@@ -920,7 +950,7 @@ fn ins_filter_params() -> Vec<Param> {
             "ins.gps.req_epv_m",
             "m",
             (0.0, 1000.0),
-            "GPS quality check: largest vertical accuracy epv used (EKF2_REQ_EPV); 0 = off",
+            "GPS quality check: largest vertical accuracy epv used (EKF2_REQ_EPV); 0 = off; used when ins.gps.quality_checks is true",
             |c| c.ins.req_epv_m,
             |c, v| c.ins.req_epv_m = v,
         ),
@@ -928,7 +958,7 @@ fn ins_filter_params() -> Vec<Param> {
             "ins.gps.req_sacc_m_s",
             "m/s",
             (0.0, 100.0),
-            "GPS quality check: largest speed accuracy used (EKF2_REQ_SACC; the largest per-axis velocity std); 0 = off",
+            "GPS quality check: largest speed accuracy used (EKF2_REQ_SACC; the largest per-axis velocity std); 0 = off; used when ins.gps.quality_checks is true",
             |c| c.ins.req_sacc_m_s,
             |c, v| c.ins.req_sacc_m_s = v,
         ),
@@ -936,7 +966,7 @@ fn ins_filter_params() -> Vec<Param> {
             "ins.gps.req_nsats",
             "satellites",
             (0, 50),
-            "GPS quality check: fewest satellites used (EKF2_REQ_NSATS); 0 = off",
+            "GPS quality check: fewest satellites used (EKF2_REQ_NSATS); 0 = off; used when ins.gps.quality_checks is true",
             |c| i64::from(c.ins.req_nsats),
             |c, v| c.ins.req_nsats = v.clamp(0, 50) as u32,
         ),
@@ -1210,10 +1240,17 @@ fn truth_params() -> Vec<Param> {
             "truth.timeout_s",
             "s",
             TIMEOUT_RANGE_S,
-            "Followed truth older than this is reported stale; backward stamps consistent for this long count as a simulator restart",
+            "Followed truth older than this is reported stale; backward stamps consistent for this long count as a simulator restart. In ROS time: simulated time with use_sim_time, so at 2x real time 0.2 s lasts 0.1 s of wall time",
             |c| c.truth.timeout_s,
             |c, v| c.truth.timeout_s = v,
         ),
+        Param::boolean(
+            "truth.reliable",
+            "Read the truth topics RELIABLE, so a reader that falls behind is resent what it missed (ros_gz_bridge publishes RELIABLE, KEEP_LAST 10 by default; a BEST_EFFORT writer does not match a reliable reader). false = BEST_EFFORT, which matches any writer but loses samples under load",
+            |c| c.truth.reliable,
+            |c, v| c.truth.reliable = v,
+        )
+        .startup_only(),
         Param::double(
             "truth.smoothing_window_s",
             "s",

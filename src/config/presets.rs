@@ -8,6 +8,7 @@
 //! | `tactical` | `params/tactical.yaml` | HG4930-class MEMS, seed 000 section 3 |
 //! | `navigation` | `params/navigation.yaml` | FOG/RLG class, seed 000 section 3 |
 //! | `adis16495` | `params/adis16495.yaml` | seed 001 Table 1 |
+//! | `ideal` | `params/ideal.yaml` | a perfect IMU: every error term zero |
 //!
 //! A user preset is a YAML file of the same form; `imu_preset` accepts its
 //! path (anything ending in `.yaml`/`.yml` or containing a `/`).
@@ -34,7 +35,7 @@ use super::{sdf, ConfigError, ImuModelConfig, NoiseParams, TriadErrors};
 use crate::rng;
 
 /// Names of the built-in presets.
-pub const PRESETS: &[&str] = &["x500", "consumer", "tactical", "navigation", "adis16495"];
+pub const PRESETS: &[&str] = &["x500", "consumer", "tactical", "navigation", "adis16495", "ideal"];
 
 /// The node's default IMU.
 pub const DEFAULT_PRESET: &str = "x500";
@@ -44,6 +45,7 @@ const CONSUMER_YAML: &str = include_str!("../../params/consumer.yaml");
 const TACTICAL_YAML: &str = include_str!("../../params/tactical.yaml");
 const NAVIGATION_YAML: &str = include_str!("../../params/navigation.yaml");
 const ADIS16495_YAML: &str = include_str!("../../params/adis16495.yaml");
+const IDEAL_YAML: &str = include_str!("../../params/ideal.yaml");
 
 const fn x500_axis(stddev: f64, dynamic_bias_stddev: f64) -> NoiseParams {
     NoiseParams {
@@ -78,6 +80,7 @@ pub fn embedded_text(name: &str) -> Option<&'static str> {
         "tactical" => Some(TACTICAL_YAML),
         "navigation" => Some(NAVIGATION_YAML),
         "adis16495" => Some(ADIS16495_YAML),
+        "ideal" => Some(IDEAL_YAML),
         _ => None,
     }
 }

@@ -285,15 +285,18 @@ impl Default for GpsAidingConfig {
 
 impl GpsAidingConfig {
     /// This configuration with the user-facing `ins.gps.*` settings.
+    /// The EKF2 quality limits (`req_*`) apply only with
+    /// `s.quality_checks`; otherwise they are 0 (off).
     pub fn with_settings(&self, s: &InsSettings) -> GpsAidingConfig {
+        let q = |x: f64| if s.quality_checks { x } else { 0.0 };
         GpsAidingConfig {
             gate_sigma: s.gate_sigma,
             fuse_velocity: s.fuse_velocity,
             fuse_vertical: s.fuse_vertical,
-            req_eph_m: s.req_eph_m,
-            req_epv_m: s.req_epv_m,
-            req_sacc_m_s: s.req_sacc_m_s,
-            req_nsats: s.req_nsats.min(u32::from(u8::MAX)) as u8,
+            req_eph_m: q(s.req_eph_m),
+            req_epv_m: q(s.req_epv_m),
+            req_sacc_m_s: q(s.req_sacc_m_s),
+            req_nsats: if s.quality_checks { s.req_nsats.min(u32::from(u8::MAX)) as u8 } else { 0 },
             reject_jammed: s.reject_jammed,
             dead_reckoning_timeout_s: s.dead_reckoning_timeout_s,
             noaid_timeout_s: s.noaid_timeout_s,
@@ -562,8 +565,15 @@ mod tests {
     #[test]
     fn default_settings_give_the_default_filter() {
         // The node's defaults must not change the filter the core tests pin.
+        // (but for the EKF2 quality limits, which the node applies only with
+        // ins.gps.quality_checks, off by default).
         let sim = SimConfig::default();
-        assert_eq!(InsConfig::try_for_sim(&sim).unwrap(), InsConfig::default().resolved(&sim));
+        let mut want = InsConfig::default().resolved(&sim);
+        (want.gps.req_eph_m, want.gps.req_epv_m, want.gps.req_sacc_m_s, want.gps.req_nsats) = (0.0, 0.0, 0.0, 0);
+        assert_eq!(InsConfig::try_for_sim(&sim).unwrap(), want);
+        let mut sim_q = sim.clone();
+        sim_q.ins.quality_checks = true;
+        assert_eq!(InsConfig::try_for_sim(&sim_q).unwrap(), InsConfig::default().resolved(&sim_q));
         // The `custom` defaults are the x500 spec.
         let c = FilterImuSpec::custom(&InsSettings::default());
         let d = FilterImuSpec::default();
@@ -582,6 +592,7 @@ mod tests {
         sim.ins.gate_sigma = 3.0;
         sim.ins.fuse_velocity = false;
         sim.ins.req_nsats = 8;
+        sim.ins.quality_checks = true;
         sim.ins.outage_reset_timeout_s = 4.0;
         sim.ins.cov_predict_period_s = 0.01;
         sim.ins.imu_spec = "navigation".into();

@@ -339,6 +339,9 @@ impl<const N: usize> Engine<N> {
                     _ => self.counters.gps_quality_rejected += 1,
                 }
                 self.timers.on_quality_fail();
+                if let RejectReason::Quality(q) = r {
+                    st.quality = Some(gps_aiding::quality_detail(fix, &self.cfg.gps, q));
+                }
                 reject(&mut st, r);
                 self.gps_status = st;
                 return st;

@@ -74,7 +74,7 @@ use nalgebra::{Matrix3, SVector, Vector3};
 use crate::earth::Geodetic;
 use crate::ins::config::GpsAidingConfig;
 use crate::ins::state::{ATT, BG, P, V};
-use crate::ins::status::{QualityFail, RejectReason, ResetReason};
+use crate::ins::status::{QualityDetail, QualityFail, RejectReason, ResetReason};
 use crate::types::{FixStatus, GpsFix, JamState, TimeNs};
 
 #[inline]
@@ -125,6 +125,19 @@ pub fn check_fix(fix: &GpsFix, cfg: &GpsAidingConfig) -> Result<(), RejectReason
         return Err(RejectReason::Quality(QualityFail::NumSats));
     }
     Ok(())
+}
+
+/// The value and limit behind a failed quality check of `fix` (for the
+/// reason text on `ins/status` and `/diagnostics`).
+pub fn quality_detail(fix: &GpsFix, cfg: &GpsAidingConfig, check: QualityFail) -> QualityDetail {
+    let (value, limit) = match check {
+        QualityFail::Eph => (fix.eph(), cfg.req_eph_m),
+        QualityFail::Epv => (fix.epv(), cfg.req_epv_m),
+        QualityFail::Sacc => (speed_accuracy(fix), cfg.req_sacc_m_s),
+        QualityFail::NumSats => (f64::from(fix.num_sats), f64::from(cfg.req_nsats)),
+        QualityFail::Jammed => (1.0, 0.0),
+    };
+    QualityDetail { check, value, limit, jam: fix.jam }
 }
 
 /// PX4 test ratio `y^2 / (gate^2 S)`.
@@ -342,6 +355,18 @@ mod tests {
         assert_eq!(check_fix(&f, &c2), Err(RejectReason::Quality(QualityFail::Eph)));
         let c3 = GpsAidingConfig { reject_jammed: false, req_eph_m: 0.0, req_epv_m: 0.0, req_nsats: 0, ..c };
         assert_eq!(check_fix(&f, &c3), Ok(()));
+    }
+
+    #[test]
+    fn quality_reasons_name_the_value_and_the_parameter() {
+        let c = GpsAidingConfig::default();
+        let mut f = fix();
+        f.pos_std_ned = Vector3::new(5.0 / 2f64.sqrt(), 5.0 / 2f64.sqrt(), 0.5); // eph 5 m
+        assert_eq!(quality_detail(&f, &c, QualityFail::Eph).text(), "eph 5.00 m > ins.gps.req_eph_m 3.0 m");
+        f.num_sats = 4;
+        assert_eq!(quality_detail(&f, &c, QualityFail::NumSats).text(), "4 satellites < ins.gps.req_nsats 6");
+        f.jam = JamState::Degraded;
+        assert!(quality_detail(&f, &c, QualityFail::Jammed).text().contains("jamming (degraded)"));
     }
 
     #[test]

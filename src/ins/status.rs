@@ -119,6 +119,33 @@ pub enum QualityFail {
     Jammed,
 }
 
+/// A failed quality check with the fix's value and the configured limit, so
+/// the reason can be said exactly (`eph 7.07 m > ins.gps.req_eph_m 3.0 m`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QualityDetail {
+    pub check: QualityFail,
+    /// The fix's value (eph, epv, speed accuracy, satellites; 1 for jammed).
+    pub value: f64,
+    /// The configured limit (the `ins.gps.req_*` value).
+    pub limit: f64,
+    /// The jamming state the receiver reported (for [`QualityFail::Jammed`]).
+    pub jam: JamState,
+}
+
+impl QualityDetail {
+    /// Why the fix was not used, in words, naming the parameter that decided it.
+    pub fn text(&self) -> String {
+        let lim = |x: f64| if x == x.trunc() { format!("{x:.1}") } else { format!("{x}") };
+        match self.check {
+            QualityFail::Eph => format!("eph {:.2} m > ins.gps.req_eph_m {} m", self.value, lim(self.limit)),
+            QualityFail::Epv => format!("epv {:.2} m > ins.gps.req_epv_m {} m", self.value, lim(self.limit)),
+            QualityFail::Sacc => format!("speed accuracy {:.3} m/s > ins.gps.req_sacc_m_s {} m/s", self.value, lim(self.limit)),
+            QualityFail::NumSats => format!("{} satellites < ins.gps.req_nsats {}", self.value, self.limit),
+            QualityFail::Jammed => format!("the receiver reports jamming ({}) and ins.gps.reject_jammed is true", format!("{:?}", self.jam).to_lowercase()),
+        }
+    }
+}
+
 /// Status of one fused (or not) measurement component.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct ComponentStatus {
@@ -147,6 +174,8 @@ pub struct GpsAidStatus {
     pub nis_vel: Option<f64>,
     /// Why the whole fix was not used, if it was not.
     pub fix_reject: Option<RejectReason>,
+    /// For a failed quality check: the value and the limit that decided it.
+    pub quality: Option<QualityDetail>,
     /// This epoch reset position and velocity to the fix.
     pub reset: bool,
     /// This epoch initialised the filter.

@@ -18,6 +18,26 @@ pub enum DiscoveryRange {
     Subnet,
 }
 
+/// The distributions whose rclpy the node is known to talk to: it is built
+/// with ros2-client's `kilted` wire types (16-byte GIDs, Kilted's message
+/// layouts), which Jazzy shares for every type the node uses.
+pub const COMPATIBLE_DISTROS: &[&str] = &["jazzy", "kilted"];
+
+/// What to say about `ROS_DISTRO` at start-up (in place of ros2-client's own
+/// check, which warns when it is unset and logs an ERROR for `jazzy`):
+/// nothing when unset (the node needs no ROS install) or a compatible
+/// distribution, a warning otherwise.
+pub fn distro_note(ros_distro: Option<&str>) -> Option<String> {
+    let d = ros_distro.map(str::trim).filter(|d| !d.is_empty())?.to_ascii_lowercase();
+    if COMPATIBLE_DISTROS.contains(&d.as_str()) {
+        return None;
+    }
+    Some(format!(
+        "ROS_DISTRO={d}: this node speaks the wire types of ROS 2 {}; other distributions are not tested with it (Galactic and Humble use 24-byte GIDs in the ROS graph information, this build 16)",
+        COMPATIBLE_DISTROS.join(" and ")
+    ))
+}
+
 /// The parts of the ROS environment that shape the DDS participant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RosEnv {
@@ -86,6 +106,15 @@ impl RosEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ros_distro_notes() {
+        for d in [None, Some(""), Some("jazzy"), Some("kilted"), Some("Kilted")] {
+            assert_eq!(distro_note(d), None, "{d:?}");
+        }
+        let n = distro_note(Some("humble")).unwrap();
+        assert!(n.contains("humble") && n.contains("jazzy and kilted"), "{n}");
+    }
     use std::collections::HashMap;
 
     fn env(pairs: &[(&str, &str)]) -> Result<RosEnv, String> {

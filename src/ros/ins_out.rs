@@ -32,7 +32,7 @@ use super::msgs::{
 };
 use crate::earth::Geodetic;
 use crate::frames;
-use crate::ins::status::{ComponentStatus, QualityFail};
+use crate::ins::status::{ComponentStatus, GpsAidStatus, QualityFail};
 use crate::ins::{InsMode, InsOutput, InsStatus as CoreInsStatus, RejectReason};
 use crate::types::{JamState, TimeNs, TruthState};
 
@@ -192,6 +192,29 @@ pub fn reject_text(r: &RejectReason) -> String {
     }
 }
 
+/// Why the last fix was not used, with the value and limit of a failed
+/// quality check (`quality:eph (eph 7.07 m > ins.gps.req_eph_m 3.0 m)`);
+/// empty when it was used.
+pub fn fix_reject_text(g: &GpsAidStatus) -> String {
+    match (&g.fix_reject, &g.quality) {
+        (Some(RejectReason::Quality(_)), Some(d)) => format!("{} ({})", reject_text(&RejectReason::Quality(d.check)), d.text()),
+        (Some(r), _) => reject_text(r),
+        (None, _) => String::new(),
+    }
+}
+
+/// Why GPS is not being fused, for `/diagnostics`: the whole fix's reason,
+/// or the components' (e.g. `gate`); empty when the last fix was fused.
+pub fn gps_not_fused_text(g: &GpsAidStatus) -> String {
+    let t = fix_reject_text(g);
+    if !t.is_empty() {
+        return t;
+    }
+    let mut rs: Vec<String> = g.pos.iter().chain(g.vel.iter()).filter(|c| !c.fused).filter_map(|c| c.reject.as_ref().map(reject_text)).collect();
+    rs.dedup();
+    rs.join(", ")
+}
+
 fn mode_code(m: InsMode) -> u8 {
     match m {
         InsMode::Aligning => InsStatus::MODE_ALIGNING,
@@ -236,7 +259,7 @@ pub fn ins_status(s: &CoreInsStatus, frame_id: &str, stamp: Time) -> InsStatus {
         test_ratio: std::array::from_fn(|i| comps[i].test_ratio),
         fused: std::array::from_fn(|i| comps[i].fused),
         reject_reason: std::array::from_fn(|i| comps[i].reject.as_ref().map(reject_text).unwrap_or_default()),
-        fix_reject_reason: s.gps.fix_reject.as_ref().map(reject_text).unwrap_or_default(),
+        fix_reject_reason: fix_reject_text(&s.gps),
         nis_position: s.gps.nis_pos.unwrap_or(f64::NAN),
         nis_velocity: s.gps.nis_vel.unwrap_or(f64::NAN),
         position_std: v3(&s.pos_std_ned),
@@ -256,10 +279,12 @@ pub fn ins_status(s: &CoreInsStatus, frame_id: &str, stamp: Time) -> InsStatus {
 /// horizontal position is invalid; WARN while dead reckoning or not yet
 /// initialised; OK otherwise.
 pub fn diag_level(s: &CoreInsStatus) -> (u8, String) {
+    let why = gps_not_fused_text(&s.gps);
+    let why = if why.is_empty() { String::new() } else { format!("; GPS not fused: {why}") };
     if s.initialised && !s.hpos_valid {
-        (DiagnosticStatus::ERROR, "horizontal position invalid (no GPS aiding beyond the no-aiding timeout)".into())
+        (DiagnosticStatus::ERROR, format!("horizontal position invalid (no GPS aiding beyond the no-aiding timeout{why})"))
     } else if s.dead_reckoning {
-        (DiagnosticStatus::WARN, "dead reckoning (no GPS fused)".into())
+        (DiagnosticStatus::WARN, format!("dead reckoning (no GPS fused{why})"))
     } else if !s.initialised {
         (DiagnosticStatus::WARN, format!("not initialised ({})", mode_name(s.mode)))
     } else {
@@ -293,6 +318,7 @@ pub fn diagnostics(s: &CoreInsStatus, hardware_id: &str, stamp: Time) -> Diagnos
         kv("vertical_position_std_m", format!("{:.3}", s.pos_std_ned.z)),
         kv("heading_std_deg", format!("{:.3}", s.att_std_ned.z.to_degrees())),
         kv("gps_fused", s.counters.gps_fused.to_string()),
+        kv("gps_not_fused_reason", gps_not_fused_text(&s.gps)),
     ];
     DiagnosticArray {
         header: Header { stamp, frame_id: String::new() },
@@ -419,5 +445,20 @@ mod tests {
         assert_eq!(m.reject_reason[0], "");
         assert_eq!(m.fix_reject_reason, "no_fix");
         assert!(m.time_since_gps_fused.is_nan() && m.nis_position.is_nan());
+    }
+
+    #[test]
+    fn a_quality_rejection_says_which_limit_and_value() {
+        use crate::ins::status::QualityDetail;
+        let mut s = CoreInsStatus { initialised: true, hpos_valid: true, dead_reckoning: true, ..Default::default() };
+        s.gps.fix_reject = Some(RejectReason::Quality(QualityFail::Eph));
+        s.gps.quality = Some(QualityDetail { check: QualityFail::Eph, value: 5.0, limit: 3.0, jam: JamState::Ok });
+        let m = ins_status(&s, "map", Time::ZERO);
+        assert_eq!(m.fix_reject_reason, "quality:eph (eph 5.00 m > ins.gps.req_eph_m 3.0 m)");
+        let d = diagnostics(&s, "sim", Time::ZERO);
+        assert_eq!(d.status[0].level, DiagnosticStatus::WARN);
+        assert!(d.status[0].message.contains("eph 5.00 m > ins.gps.req_eph_m 3.0 m"), "{}", d.status[0].message);
+        let v = d.status[0].values.iter().find(|kv| kv.key == "gps_not_fused_reason").unwrap();
+        assert!(v.value.contains("ins.gps.req_eph_m"), "{}", v.value);
     }
 }

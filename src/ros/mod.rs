@@ -22,6 +22,7 @@ pub mod env;
 pub mod ins_out;
 pub mod msgs;
 pub mod node;
+pub mod param_services;
 pub mod params_bridge;
 pub mod tasks;
 pub mod truth_in;

@@ -1,11 +1,12 @@
 //! The `ins_gps_sim` node: DDS context, parameters, publishers, tasks,
 //! shutdown.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile, Subscription,
+    Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
 };
 use tokio::sync::{mpsc, watch};
 use tokio::task::JoinHandle;
@@ -14,6 +15,7 @@ use super::clock::{self, RosClock, SimTimePacing};
 use super::convert::StampClock;
 use super::env::{DiscoveryRange, RosEnv};
 use super::msgs::{Clock, Imu, Odometry, RosMessage};
+use super::param_services::ParamServices;
 use super::params_bridge::LiveConfig;
 use super::tasks::{self, InsPublishers, Pacer, Publishers, Sinks, EVENT_CHANNEL_CAPACITY};
 use super::truth_in::{self, TruthDiagContext, Wakers};
@@ -107,9 +109,9 @@ fn ros_err(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> NodeError + '_ {
     move |e| NodeError::Ros(format!("{what}: {e:?}"))
 }
 
-fn make_subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(node: &mut Node, topic: &str) -> Result<Subscription<M>, NodeError> {
+fn make_subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(node: &mut Node, topic: &str, reliable: bool) -> Result<Subscription<M>, NodeError> {
     let name = Name::parse(topic).map_err(|e| ros_err("topic name")(&e))?;
-    let qos = truth_in::truth_reader_qos();
+    let qos = truth_in::truth_reader_qos(reliable);
     let t = node.create_topic(&name, M::type_name(), &qos).map_err(|e| ros_err(topic)(&e))?;
     node.create_subscription::<M>(&t, Some(qos)).map_err(|e| ros_err(topic)(&e))
 }
@@ -123,6 +125,9 @@ fn make_publisher<M: RosMessage + serde::Serialize>(node: &mut Node, topic: &str
 /// Run the node until Ctrl-C or SIGTERM. Blocks; builds its own tokio runtime.
 pub fn run(cfg: SimConfig, id: NodeIdentity) -> Result<(), NodeError> {
     let env = RosEnv::from_env().map_err(NodeError::Env)?;
+    if let Some(note) = super::env::distro_note(std::env::var("ROS_DISTRO").ok().as_deref()) {
+        tracing::warn!("{note}");
+    }
     // Two workers: the tasks are light, but a publish or parameter callback
     // that blocks briefly must not hold up the simulation's pacing.
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
@@ -154,15 +159,12 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     let (live, sim_cfg_rx) = LiveConfig::new(cfg.clone());
     let context: Context = env.context().map_err(NodeError::Ros)?;
     let node_name = NodeName::new(&id.namespace, &id.name).map_err(|e| ros_err("node name")(&e))?;
-    let opts = live.declare(NodeOptions::new().enable_rosout(true).start_parameter_services(true));
+    let opts = live.declare(NodeOptions::new().enable_rosout(true).start_parameter_services(false));
     let mut node = context.new_node(node_name, opts).map_err(|e| NodeError::Ros(format!("cannot create the node: {e}")))?;
-    // The spinner serves the parameter services and the ROS graph.
-    let spinner = node.spinner().map_err(|e| ros_err("spinner")(&e))?;
-    let spin = tokio::spawn(async move {
-        if let Err(e) = spinner.spin().await {
-            tracing::error!("ROS spinner ended: {e:?}");
-        }
-    });
+    // No ros2-client spinner: the node serves the parameter services itself
+    // (descriptors, use_sim_time refused at run time) and has no use for the
+    // spinner's graph events or its /clock reader (see param_services).
+    let param_services = ParamServices::new(&mut node, live.clone()).map_err(NodeError::Ros)?;
 
     let topics = [TOPIC_IMU, TOPIC_FIX, TOPIC_VEL, TOPIC_TRUTH].map(|t| id.topic(t));
     let pubs = Publishers {
@@ -187,7 +189,7 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     // has another DDS type and never matches a ROS 2 /clock writer).
     let ros_clock = if cfg.use_sim_time {
         let (tx, rx) = watch::channel(None);
-        let sub = make_subscription::<Clock>(&mut node, &id.topic(TOPIC_CLOCK))?;
+        let sub = make_subscription::<Clock>(&mut node, &id.topic(TOPIC_CLOCK), false)?;
         readers.push(tokio::spawn(clock::clock_task(sub, tx)));
         RosClock::Sim(rx)
     } else {
@@ -201,11 +203,11 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     let mut truth_diag: Option<JoinHandle<u64>> = None;
     if let Some(h) = &follow {
         let odom_topic = id.topic(&cfg.truth.odometry_topic);
-        let sub = make_subscription::<Odometry>(&mut node, &odom_topic)?;
+        let sub = make_subscription::<Odometry>(&mut node, &odom_topic, cfg.truth.reliable)?;
         readers.push(tokio::spawn(truth_in::odometry_task(sub, h.clone(), wakers.clone())));
         let imu_topic = if cfg.truth.imu_topic.is_empty() { String::new() } else { id.topic(&cfg.truth.imu_topic) };
         if !imu_topic.is_empty() {
-            let sub = make_subscription::<Imu>(&mut node, &imu_topic)?;
+            let sub = make_subscription::<Imu>(&mut node, &imu_topic, cfg.truth.reliable)?;
             readers.push(tokio::spawn(truth_in::imu_task(sub, h.clone(), wakers.clone())));
         }
         let ctx = TruthDiagContext {
@@ -236,16 +238,20 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     if cfg.use_sim_time {
         extra.push_str(" use_sim_time=true");
     }
+    // The truth: the built-in scenario, or (follow mode) the truth topic,
+    // named in `extra`; the scenario parameter does not apply then.
+    let source = if truth_topics.is_some() { String::new() } else { format!(" scenario={}", cfg.scenario) };
     println!(
-        "READY node={} domain={} discovery={range} scenario={} imu_rate_hz={} gps_rate_hz={} topics={}{extra}",
+        "READY node={} domain={} discovery={range}{source} imu_rate_hz={} gps_rate_hz={} topics={}{extra}",
         node.fully_qualified_name(),
         node.domain_id(),
-        cfg.scenario,
         cfg.imu_rate_hz,
         cfg.gps_rate_hz,
         topics.iter().chain(ins_topics.iter()).cloned().collect::<Vec<_>>().join(",")
     );
     tracing::info!("node {} running", node.fully_qualified_name());
+    let node = Arc::new(node);
+    let spin = tokio::spawn(param_services.run(node.clone()));
 
     // Scenario time 0 and its ROS stamp: now on the system clock, or the
     // first /clock with use_sim_time (waited for here, so the scenario
@@ -288,7 +294,7 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
         None => tokio::spawn(tasks::simulation_task(sim, sim_cfg_rx, pacer, sinks)),
     };
 
-    let reason = wait_for_shutdown(simulation, &node, cfg.use_sim_time).await;
+    let reason = wait_for_shutdown(simulation).await;
     tracing::info!("shutting down: {reason}");
     // Dropping the sim task's sinks ends the publish task; collect its counts.
     match tokio::time::timeout(Duration::from_secs(2), publish).await {
@@ -338,17 +344,16 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
 }
 
 /// Tear down in order while the DDS participant still runs: the readers,
-/// the node (its drop tells the spinner to stop), the spinner with its
-/// parameter services, then the participant (the last context handle).
-async fn teardown(node: Node, spin: JoinHandle<()>, context: Context, live: LiveConfig, readers: Vec<JoinHandle<()>>) -> Result<(), NodeError> {
+/// the parameter services (which hold the other handle of the node), the
+/// node, then the participant (the last context handle).
+async fn teardown(node: Arc<Node>, spin: JoinHandle<()>, context: Context, live: LiveConfig, readers: Vec<JoinHandle<()>>) -> Result<(), NodeError> {
     for r in readers {
         r.abort();
         let _ = r.await;
     }
+    spin.abort();
+    let _ = spin.await;
     drop(node);
-    if tokio::time::timeout(Duration::from_secs(2), spin).await.is_err() {
-        tracing::warn!("ROS spinner did not stop in time");
-    }
     drop(context);
     drop(live);
     Ok(())
@@ -375,37 +380,13 @@ async fn shutdown_signal() -> &'static str {
     }
 }
 
-/// `use_sim_time` is start-up only, but ros2-client accepts every boolean
-/// set of it itself (our validator never sees it): put the start-up value
-/// back and say so. Returns whether it had changed.
-fn keep_use_sim_time(node: &Node, startup: bool) -> bool {
-    let want = ParameterValue::Boolean(startup);
-    if node.get_parameter("use_sim_time").as_ref() == Some(&want) {
-        return false;
-    }
-    tracing::warn!("use_sim_time can only be set at start-up (restart the node with -p use_sim_time:=...); keeping {startup}");
-    if let Err(e) = node.set_parameter("use_sim_time", want) {
-        tracing::warn!("cannot restore use_sim_time: {e}");
-    }
-    true
-}
-
 /// Wait for Ctrl-C, SIGTERM or the end of the simulation task (which aborts
-/// the latter so its sinks close). Meanwhile keeps `use_sim_time` at its
-/// start-up value.
-async fn wait_for_shutdown(mut simulation: JoinHandle<()>, node: &Node, use_sim_time: bool) -> &'static str {
+/// the latter so its sinks close).
+async fn wait_for_shutdown(mut simulation: JoinHandle<()>) -> &'static str {
     let abort = simulation.abort_handle();
-    let signal = shutdown_signal();
-    tokio::pin!(signal);
-    let mut check = tokio::time::interval(Duration::from_millis(500));
-    let reason = loop {
-        tokio::select! {
-            r = &mut signal => break r,
-            _ = &mut simulation => break "simulation ended",
-            _ = check.tick() => {
-                keep_use_sim_time(node, use_sim_time);
-            }
-        }
+    let reason = tokio::select! {
+        r = shutdown_signal() => r,
+        _ = &mut simulation => "simulation ended",
     };
     abort.abort();
     reason

@@ -46,9 +46,15 @@ pub const TRUTH_DIAG_PERIOD_S: f64 = 1.0;
 /// latency of a level change.
 pub const TRUTH_DIAG_POLL_S: f64 = 0.05;
 
-/// Reader QoS of the truth topics and `/clock`.
-pub fn truth_reader_qos() -> QosProfile {
-    QosProfile::subscription_default().reliability_best_effort().history(History::KeepLast { depth: TRUTH_READER_DEPTH })
+/// Reader QoS of the truth topics (RELIABLE with `truth.reliable`) and
+/// `/clock` (always BEST_EFFORT, which matches any writer).
+pub fn truth_reader_qos(reliable: bool) -> QosProfile {
+    let q = QosProfile::subscription_default().history(History::KeepLast { depth: TRUTH_READER_DEPTH });
+    if reliable {
+        q.reliability_reliable(ros2_client::qos::WhenFull::DEFAULT)
+    } else {
+        q.reliability_best_effort()
+    }
 }
 
 fn log_accepted(stream: Stream, a: Accepted) {

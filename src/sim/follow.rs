@@ -583,6 +583,9 @@ struct Core {
     newest_imu_t: Option<TimeNs>,
     run: Option<ReversalRun>,
     odom_stale: bool,
+    /// ROS time of the last [`Self::check_stale`]: a sample already older
+    /// than the timeout at that time does not end a stale episode.
+    last_check_ns: Option<i64>,
     imu_stale: bool,
     odom_spacings: VecDeque<u64>,
     imu_spacings: VecDeque<u64>,
@@ -631,6 +634,7 @@ impl Core {
             newest_imu_t: None,
             run: None,
             odom_stale: false,
+            last_check_ns: None,
             imu_stale: false,
             odom_spacings: VecDeque::new(),
             imu_spacings: VecDeque::new(),
@@ -742,11 +746,12 @@ impl Core {
                     t
                 } else {
                     push_spacing(&mut self.odom_spacings, dt);
-                    outcome = self.spacing_outcome(dt, self.odom_stale);
+                    outcome = self.spacing_outcome(dt, self.odom_stale && !self.still_stale(o.stamp_ns));
                     t
                 }
             }
         };
+        let stays_stale = self.odom_stale && self.still_stale(o.stamp_ns);
         self.run = None;
         // Keep the quaternion on the hemisphere of the previous sample.
         if let Some(last) = self.odom.back() {
@@ -757,7 +762,7 @@ impl Core {
         self.append_odom(OdomPoint { t, p_n0, v_n0, q_n0b, node: None });
         self.newest_odom_stamp = Some(o.stamp_ns);
         self.newest_odom_t = Some(t);
-        self.odom_stale = false;
+        self.odom_stale = stays_stale;
         self.counters.odometry_accepted += 1;
         Ok(outcome)
     }
@@ -872,7 +877,7 @@ impl Core {
         if let Some(prev) = self.imu.back().map(|p| p.t) {
             let dt = t - prev;
             push_spacing(&mut self.imu_spacings, dt);
-            outcome = self.spacing_outcome(dt, self.imu_stale);
+            outcome = self.spacing_outcome(dt, self.imu_stale && !self.still_stale(m.stamp_ns));
         }
         let (omega_b, f_b) = match self.s.frame {
             FrameConvention::EnuFlu => (frames::flu_to_frd(&m.angular_velocity), frames::flu_to_frd(&m.linear_acceleration)),
@@ -885,14 +890,32 @@ impl Core {
         self.imu.push_back(ImuPoint { t, omega_b, f_b });
         self.newest_imu_stamp = Some(m.stamp_ns);
         self.newest_imu_t = Some(t);
-        self.imu_stale = false;
+        self.imu_stale = self.imu_stale && self.still_stale(m.stamp_ns);
         self.counters.imu_accepted += 1;
         Ok(outcome)
     }
 
+    /// Whether a sample stamped `stamp_ns` was already older than the
+    /// timeout at the last check: a lagging stream that catches up with a
+    /// backlog of old samples stays stale (one episode, one warning) until a
+    /// sample arrives that is fresh. Before any check: not stale.
+    fn still_stale(&self, stamp_ns: i64) -> bool {
+        self.last_check_ns.is_some_and(|now| i128::from(now) - i128::from(stamp_ns) > i128::from(self.s.timeout_ns))
+    }
+
     fn check_stale(&mut self, now_ns: i64) -> Option<TruthFault> {
         let timeout = self.s.timeout_ns;
+        self.last_check_ns = Some(now_ns);
         let is_old = |newest: i64| i128::from(now_ns) - i128::from(newest) > i128::from(timeout);
+        // A stream kept stale by its backlog whose newest sample is now
+        // fresh (e.g. the clock went back with a restarted simulator) ends
+        // its episode here.
+        if self.odom_stale && self.newest_odom_stamp.is_some_and(|n| !is_old(n)) {
+            self.odom_stale = false;
+        }
+        if self.imu_stale && self.newest_imu_stamp.is_some_and(|n| !is_old(n)) {
+            self.imu_stale = false;
+        }
         if let Some(newest) = self.newest_odom_stamp {
             if !self.odom_stale && is_old(newest) {
                 self.odom_stale = true;

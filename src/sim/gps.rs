@@ -202,8 +202,11 @@ impl GpsModel {
         let zv = Vector3::new(self.normal_vel(), self.normal_vel(), self.normal_vel());
 
         let c = &self.cfg;
-        let normal_pos_std = Vector3::new(c.pos_std_m, c.pos_std_m, c.alt_std_m);
-        let normal_vel_std = Vector3::new(c.vxy_std_m_s, c.vxy_std_m_s, c.vz_std_m_s);
+        // gps_ideal: zero noise (the draws above still happen, so the
+        // streams stay aligned when it is switched back).
+        let k = if c.ideal { 0.0 } else { 1.0 };
+        let normal_pos_std = Vector3::new(c.pos_std_m, c.pos_std_m, c.alt_std_m) * k;
+        let normal_vel_std = Vector3::new(c.vxy_std_m_s, c.vxy_std_m_s, c.vz_std_m_s) * k;
 
         let (pos_std, vel_std, num_sats, jam_state) = match jam {
             Some(JamMode::Denied) => {
@@ -302,6 +305,24 @@ mod tests {
             assert_eq!(f.jam, JamState::Ok);
             assert_eq!(f.pos_std_ned, Vector3::zeros());
         }
+    }
+
+    #[test]
+    fn the_ideal_switch_gives_the_truth_whatever_the_stds() {
+        let noisy = GpsConfig { pos_std_m: 5.0, ..Default::default() };
+        let mut a = GpsModel::new(&GpsConfig { ideal: true, ..noisy }, 7).unwrap();
+        let t = truth();
+        let f = a.measure(&t, None).unwrap();
+        assert_eq!(f.pos_std_ned, Vector3::zeros());
+        assert_eq!(f.vel_std_ned, Vector3::zeros());
+        assert_eq!(f.pos.ned_from(&t.pos), Vector3::zeros());
+        assert_eq!(f.v_ned, Some(t.v_ned));
+        // Switched back at run time: the noise returns, on the same stream as a
+        // model that never had the switch.
+        a.set_config(&noisy).unwrap();
+        let mut b = GpsModel::new(&noisy, 7).unwrap();
+        b.measure(&t, None).unwrap();
+        assert_eq!(a.measure(&t, None).unwrap(), b.measure(&t, None).unwrap());
     }
 
     #[test]

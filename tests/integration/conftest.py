@@ -17,6 +17,8 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 
 HERE = Path(__file__).resolve().parent
 PARAMS = HERE / "params"
+# The params/ folder of the repository (user-facing files the README names).
+REPO_PARAMS = HERE.parent.parent / "params"
 
 
 def pytest_sessionstart(session):

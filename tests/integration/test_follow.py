@@ -46,7 +46,7 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, NavSatFix
 
-from conftest import PARAMS
+from conftest import PARAMS, REPO_PARAMS
 from dds_types import DdsListener, DomainParticipant, InsStatus_, VehicleOdometry_
 from rosprobe import NodeProcess, RosProbe, chi2_bounds, radii, stamp_ns
 from test_ins import fraction_beyond, level_int, quat_err_enu
@@ -157,7 +157,7 @@ def origin_args(origin: Origin = ORIGIN) -> list[str]:
 
 
 def follow_args(*extra: str, zero_noise: bool = True) -> list[str]:
-    files = ["--params-file", str(PARAMS / "follow_zero_noise.yaml")] if zero_noise else []
+    files = ["--params-file", str(REPO_PARAMS / "follow_zero_noise.yaml")] if zero_noise else []
     return ["--ros-args", *files, "-p", "truth.source:=topic", "-p", f"truth.timeout_s:={TIMEOUT_S}",
             "-p", "seed:=11", *origin_args(), *extra]
 
