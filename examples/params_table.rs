@@ -1,4 +1,4 @@
-//! Prints the parameter table of the README (`cargo run --no-default-features --example params_table`).
+//! Prints the parameter table of the README (`cargo run --example params_table`, or `tests/update_readme_table.sh`).
 fn main() {
     print!("{}", ins_gps_sim::config::params::markdown_table_compact());
 }

@@ -1,9 +1,9 @@
-# IMU preset `adis16495`: the Analog Devices ADIS16495 of seed 001, Table 1.
+# IMU preset `adis16495`: the Analog Devices ADIS16495 of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, Table 1.
 #
 # Datasheet units, converted to SI once by src/config/units.rs at the IMU rate
 # of the run.
 #
-# Table 1 (seed 001)                 gyroscope              accelerometer
+# Table 1 (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy)                 gyroscope              accelerometer
 #   Bias                             0.8 deg/h              3.2 ug
 #   Scale factor error               +-0.2 %                +-0.01 %
 #   Misalignment error               +-0.05 deg             +-0.035 deg
@@ -30,9 +30,9 @@
 #   xy xz yx yz zx zy, g_sensitivity_deg_per_s_per_g: nine values row-major)
 #   to describe one particular unit.
 name: adis16495
-description: Analog Devices ADIS16495 tactical MEMS IMU (seed 001, Table 1)
+description: Analog Devices ADIS16495 tactical MEMS IMU (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, Table 1)
 sources:
-  - "seed 001 (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy), Table 1; Analog Devices ADIS16495 datasheet"
+  - "Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, Table 1; Analog Devices ADIS16495 datasheet"
 gyro:
   arw_deg_per_sqrt_h: 0.09
   bias_instability_deg_per_h: 0.8

@@ -37,12 +37,12 @@
 name: consumer
 description: Low-cost consumer MEMS IMU (smartphone / toy drone)
 sources:
-  - "accelerometer: seed 000 section 3 (accel bias ~2 mg, VRW 0.1 m/s/sqrt(h))"
+  - "accelerometer: Hybrid Navigation System Part 3 section 3 (accel bias ~2 mg, VRW 0.1 m/s/sqrt(h))"
   - "gyro: chosen by us; El-Sheimy & Youssef 2020, Satellite Navigation 1:2, Table 1 (commercial grade gyro drift 0.1 deg/s)"
   - "gyro ARW: typical consumer MEMS noise density 0.005 deg/s/sqrt(Hz) (= 0.3 deg/sqrt(h)), e.g. InvenSense MPU-6000 / ICM-20602 class datasheets"
 gyro:
   bias_deg_per_h: 360.0          # = 0.1 deg/s
   arw_deg_per_sqrt_h: 0.3        # = 0.005 deg/s/sqrt(Hz)
 accel:
-  bias_mg: 2.0                   # seed 000
-  vrw_m_per_s_per_sqrt_h: 0.1    # seed 000 (= 170 ug/sqrt(Hz))
+  bias_mg: 2.0                   # Hybrid Navigation System Part 3
+  vrw_m_per_s_per_sqrt_h: 0.1    # Hybrid Navigation System Part 3 (= 170 ug/sqrt(Hz))

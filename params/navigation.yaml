@@ -1,5 +1,5 @@
 # IMU preset `navigation`: a navigation-grade IMU (ring-laser or fibre-optic
-# gyros, servo accelerometers; seed 000's "cruise missile grade FOG").
+# gyros, servo accelerometers; Hybrid Navigation System Part 3's "cruise missile grade FOG").
 #
 # Datasheet units, converted to SI once by src/config/units.rs at the IMU rate
 # of the run (white noise: SDF stddev = density * sqrt(rate)).
@@ -8,11 +8,11 @@
 name: navigation
 description: Navigation-grade IMU (FOG / RLG class)
 sources:
-  - "accelerometer: seed 000 section 3 (accel bias ~0.005 mg, VRW 0.005 m/s/sqrt(h))"
+  - "accelerometer: Hybrid Navigation System Part 3 section 3 (accel bias ~0.005 mg, VRW 0.005 m/s/sqrt(h))"
   - "gyro: chosen by us from El-Sheimy & Youssef 2020, Satellite Navigation 1:2, Table 1 (navigation grade gyro drift < 0.01 deg/h, ARW about 0.002 deg/sqrt(h)); Groves 2013, 2nd ed., section 4.4"
 gyro:
   bias_deg_per_h: 0.01
   arw_deg_per_sqrt_h: 0.002
 accel:
-  bias_mg: 0.005                 # seed 000 (= 5 ug)
-  vrw_m_per_s_per_sqrt_h: 0.005  # seed 000 (= 8.5 ug/sqrt(Hz))
+  bias_mg: 0.005                 # Hybrid Navigation System Part 3 (= 5 ug)
+  vrw_m_per_s_per_sqrt_h: 0.005  # Hybrid Navigation System Part 3 (= 8.5 ug/sqrt(Hz))

@@ -16,14 +16,16 @@ use ins_gps_sim::config::args::{build_config, LaunchArgs};
 const NODE_ARGS_HELP: &str = "\
 Node arguments (any position):
   --params-file FILE      ROS 2 parameters file (ins_gps_sim: ros__parameters: {...}); may repeat
-  --preset NAME           IMU preset (x500, consumer, tactical, navigation, adis16495) = -p imu_preset:=NAME
+  --preset NAME           IMU preset (x500, consumer, tactical, navigation, adis16495, ideal) = -p imu_preset:=NAME
   --imu-sdf FILE          IMU noise from an SDF <sensor type=\"imu\"> block  = -p imu_sdf:=FILE
   --scenario NAME         built-in scenario                                 = -p scenario:=NAME
   --seed N                seed of all random streams                        = -p seed:=N
   --ros-args [--params-file FILE] [-p NAME:=VALUE] [-r __node:=NAME] [-r __ns:=/NS]
              [-r FROM:=TO] [--log-level LEVEL] [--]
 Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or ROS_LOCALHOST_ONLY=1),
-RUST_LOG (tracing filter, default info).";
+RUST_LOG (LEVEL or TARGET=LEVEL, comma-separated, e.g. info,rustdds=debug; default info),
+NO_COLOR (no colour even on a terminal). --log-level takes debug, info, warn, error, fatal, unset.
+A bad value of an option or variable stops with exit status 2.";
 
 #[derive(Parser, Debug)]
 #[command(
@@ -43,6 +45,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the ROS 2 node (also what runs without a subcommand).
+    #[command(after_help = NODE_ARGS_HELP)]
     Node,
     /// Offline experiments (no ROS): see `ins_gps_sim <command> --help`.
     #[command(flatten)]

@@ -9,7 +9,7 @@ fn preset_config(preset: &str, seed: u64) -> ins_gps_sim::config::SimConfig {
     common.config(&[], &[("scenario", text("stationary"))]).expect("preset config")
 }
 
-/// GIVEN the x500 IMU (seed 000's SDF block: white noise plus a Gauss-Markov
+/// GIVEN the x500 IMU (Hybrid Navigation System Part 3's SDF block: white noise plus a Gauss-Markov
 /// bias, tau = 400 s, on all six axes) at its 250 Hz, seed 7
 /// WHEN a 2 h static record is analysed
 /// THEN on every axis
@@ -57,7 +57,7 @@ fn x500_terms_match_the_configuration() {
     }
 }
 
-/// GIVEN the adis16495 preset (seed 001 Table 1: ARW 0.09 deg/sqrt(h),
+/// GIVEN the adis16495 preset (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy Table 1: ARW 0.09 deg/sqrt(h),
 /// VRW 0.008 m/s/sqrt(h)) at 250 Hz, seed 11, 2 h
 /// THEN the fitted angle and velocity random walks, in datasheet units, are
 /// within 5 % of the table's figures (bound as above).

@@ -3,7 +3,10 @@
 //! and are real PNGs of the stated size, and bad input gives an error that
 //! names the file (and line) with exit code 2, never a panic.
 
-use std::path::{Path, PathBuf};
+mod tmp_support;
+use tmp_support::TempDir;
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 use ins_gps_sim::plot::png_dimensions;
@@ -12,11 +15,8 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_ins_gps_offline"))
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ins_gps_sim_cli_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+fn tmpdir(name: &str) -> TempDir {
+    TempDir::new(&format!("cli_{name}"))
 }
 
 fn run(args: &[&str]) -> Output {

@@ -16,7 +16,7 @@ fn accel_x_offset_config(b: f64, rate_hz: f64) -> SimConfig {
 }
 
 /// GIVEN a constant accelerometer bias and no noise
-/// WHEN seed 000's 1D double integration runs for 100 s at 100 Hz
+/// WHEN Hybrid Navigation System Part 3's 1D double integration runs for 100 s at 100 Hz
 /// THEN the error is 0.5 b t^2 within 1 %.
 ///
 /// Bound: the seed's Euler scheme (v += a dt, then p += v dt) gives

@@ -1,4 +1,4 @@
-//! `inject`: seed 001's experiments through the INS/GPS EKF. Fixed seed.
+//! `inject`: Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy's experiments through the INS/GPS EKF. Fixed seed.
 
 use ins_gps_sim::cli::common::CommonArgs;
 use ins_gps_sim::cli::inject::{self, Case, InjectArgs};
@@ -7,6 +7,7 @@ use ins_gps_sim::cli::theory;
 fn default_args() -> InjectArgs {
     InjectArgs {
         common: CommonArgs { quiet: true, seed: Some(5), ..Default::default() },
+        scenario: None,
         duration: 250.0,
         inject_at: 10.0,
         accel_bias: 0.05,

@@ -3,7 +3,9 @@
 //! statistics agree with an independent recomputation from the runs, and the
 //! result does not depend on the number of threads.
 
-use std::path::PathBuf;
+mod tmp_support;
+use tmp_support::TempDir;
+
 use std::process::Command;
 
 use ins_gps_sim::analysis::chi2;
@@ -15,11 +17,8 @@ use ins_gps_sim::plot::png_dimensions;
 const RUNS: usize = 8;
 const DURATION_S: f64 = 60.0;
 
-fn tmp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ins_gps_sim_cli_mc_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(name: &str) -> TempDir {
+    TempDir::new(&format!("cli_mc_{name}"))
 }
 
 fn setup() -> McSetup {

@@ -28,6 +28,9 @@
 //! or lever arm) shows as millimetres or more. The measured maxima are
 //! printed.
 
+mod tmp_support;
+use tmp_support::TempDir;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -42,11 +45,8 @@ use ins_gps_sim::ins::{ImuSampleModel, Ins, NavState, StateSet};
 use ins_gps_sim::sim::engine::{SimEvent, Simulator};
 use ins_gps_sim::types::{ns_to_s, FixStatus};
 
-fn tmp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ins_gps_sim_cli_replay_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(name: &str) -> TempDir {
+    TempDir::new(&format!("cli_replay_{name}"))
 }
 
 /// 120 s of the drone flight, seed 7, x500 IMU at 250 Hz, GPS 10 Hz, a 20 s

@@ -1,20 +1,22 @@
 //! Command-line parsing and the precedence of configuration sources.
 
+mod tmp_support;
+use tmp_support::TempDir;
+
 use ins_gps_sim::config::args::{build_config, LaunchArgs};
 use ins_gps_sim::config::params::ParamValue;
 use ins_gps_sim::config::{presets, ConfigError, SimConfig};
 
-fn tmp_file(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("ins_gps_sim_args_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
+/// A params file in its own self-deleting directory (keep the guard alive).
+fn tmp_file(name: &str, text: &str) -> (TempDir, String) {
+    let d = TempDir::new("args");
+    let f = d.file(name, text);
+    (d, f)
 }
 
 #[test]
 fn ros_args_with_params_file_and_overrides() {
-    let f = tmp_file("a.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_POS_STD: 3.0\n    SIM_GPS_JAM_MODE: degraded\n");
+    let (_tf, f) = tmp_file("a.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_POS_STD: 3.0\n    SIM_GPS_JAM_MODE: degraded\n");
     let a = LaunchArgs::parse(["--ros-args", "--params-file", &f, "-p", "SIM_GPS_POS_STD:=1", "-p", "SIM_GPS_JAM:=true"]).unwrap();
     assert_eq!(a.params_files, vec![std::path::PathBuf::from(&f)]);
     assert_eq!(a.overrides, vec![("SIM_GPS_POS_STD".to_string(), ParamValue::Integer(1)), ("SIM_GPS_JAM".to_string(), ParamValue::Bool(true))]);
@@ -33,8 +35,8 @@ fn no_arguments_is_the_node_default() {
 
 #[test]
 fn precedence_files_in_order_then_overrides_in_order() {
-    let f1 = tmp_file("p1.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_ALT_STD: 1.0\n    SIM_GPS_VZ_STD: 1.0\n    imu_preset: tactical\n");
-    let f2 = tmp_file("p2.yaml", "ins_gps_sim:\n  ros__parameters:\n    SIM_GPS_ALT_STD: 2.0\n    imu:\n      gyro:\n        x:\n          stddev: 0.5\n");
+    let (_tf1, f1) = tmp_file("p1.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_ALT_STD: 1.0\n    SIM_GPS_VZ_STD: 1.0\n    imu_preset: tactical\n");
+    let (_tf2, f2) = tmp_file("p2.yaml", "ins_gps_sim:\n  ros__parameters:\n    SIM_GPS_ALT_STD: 2.0\n    imu:\n      gyro:\n        x:\n          stddev: 0.5\n");
     // The -p override appears before the second --params-file on the line and still wins.
     let a = LaunchArgs::parse(["--params-file", &f1, "--ros-args", "-p", "SIM_GPS_ALT_STD:=9.0", "--params-file", &f2, "-p", "SIM_GPS_ALT_STD:=7.5"]).unwrap();
     let cfg = build_config(&a).unwrap();
@@ -79,7 +81,7 @@ fn our_flags_and_the_rest() {
 fn command_line_errors_say_which_parameter_and_why() {
     let e = build_config(&LaunchArgs::parse(["--ros-args", "-p", "SIM_GPS_POS_STD:=-1"]).unwrap()).unwrap_err();
     assert!(matches!(e, ConfigError::CommandLine { .. }));
-    assert_eq!(e.to_string(), "command line: parameter 'SIM_GPS_POS_STD': SIM_GPS_POS_STD must be a finite number in [0, 100] m, got -1.0; keeping 0.2");
+    assert_eq!(e.to_string(), "command line: parameter 'SIM_GPS_POS_STD': SIM_GPS_POS_STD must be a finite number in [0, 100] m, got -1.0");
     let e = build_config(&LaunchArgs::parse(["--ros-args", "-p", "a:=1"]).unwrap()).unwrap_err().to_string();
     assert_eq!(e, "command line: parameter 'a': unknown parameter 'a'");
     let e = build_config(&LaunchArgs::parse(["--seed", "-3"]).unwrap()).unwrap_err().to_string();
@@ -88,16 +90,16 @@ fn command_line_errors_say_which_parameter_and_why() {
     assert!(e.contains("imu_preset must be a built-in preset (x500, consumer"), "{e}");
     let e = build_config(&LaunchArgs::parse(["--params-file", "/nonexistent/f.yaml"]).unwrap()).unwrap_err().to_string();
     assert!(e.contains("/nonexistent/f.yaml"), "{e}");
-    let f = tmp_file("bad.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_USED: 99\n");
+    let (_tf, f) = tmp_file("bad.yaml", "/**:\n  ros__parameters:\n    SIM_GPS_USED: 99\n");
     let e = build_config(&LaunchArgs::parse(["--params-file", &f]).unwrap()).unwrap_err().to_string();
-    assert_eq!(e, format!("{f}:3: parameter 'SIM_GPS_USED': SIM_GPS_USED must be an integer in [0, 50] satellites, got 99; keeping 10"));
+    assert_eq!(e, format!("{f}:3: parameter 'SIM_GPS_USED': SIM_GPS_USED must be an integer in [0, 50] satellites, got 99"));
     assert!(LaunchArgs::parse(["--params-file"]).unwrap_err().to_string().contains("--params-file needs a value"));
     assert!(LaunchArgs::parse(["--ros-args", "-r", "__node:=9bad"]).unwrap_err().to_string().contains("invalid node name"));
 }
 
 #[test]
 fn node_name_remap_selects_the_params_section() {
-    let f = tmp_file("named.yaml", "/drone1/sim2:\n  ros__parameters:\n    SIM_GPS_POS_STD: 4.0\n");
+    let (_tf, f) = tmp_file("named.yaml", "/drone1/sim2:\n  ros__parameters:\n    SIM_GPS_POS_STD: 4.0\n");
     let a = LaunchArgs::parse(["--ros-args", "-r", "__node:=sim2", "-r", "__ns:=/drone1", "--params-file", &f]).unwrap();
     assert_eq!(a.node.fully_qualified(), "/drone1/sim2");
     assert_eq!(build_config(&a).unwrap().gps.pos_std_m, 4.0);

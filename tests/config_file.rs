@@ -87,7 +87,7 @@ fn err_of(text: &str) -> ConfigError {
 #[test]
 fn errors_name_file_line_parameter_and_reason() {
     let e = err_of("/**:\n  ros__parameters:\n    seed: 1\n    SIM_GPS_POS_STD: .nan\n").to_string();
-    assert_eq!(e, "p.yaml:4: parameter 'SIM_GPS_POS_STD': SIM_GPS_POS_STD must be a finite number in [0, 100] m, got NaN; keeping 0.2");
+    assert_eq!(e, "p.yaml:4: parameter 'SIM_GPS_POS_STD': SIM_GPS_POS_STD must be a finite number in [0, 100] m, got NaN");
     let e = err_of("/**:\n  ros__parameters:\n    imu:\n      gyro:\n        x:\n          stdev: 1e-4\n").to_string();
     assert!(e.starts_with("p.yaml:6: parameter 'imu.gyro.x.stdev': unknown parameter") && e.contains("did you mean 'imu.gyro.x.stddev'"), "{e}");
     let e = err_of("/**:\n  ros__parameters:\n    SIM_GPS_JAM: \"yes\"\n").to_string();

@@ -1,6 +1,9 @@
 //! Presets: each converts to the SI numbers worked out by hand in the comments
 //! (at the x500 rate, 250 Hz, so sqrt(rate) = 15.811388).
 
+mod tmp_support;
+use tmp_support::TempDir;
+
 use ins_gps_sim::config::presets::{self, PRESETS, X500_IMU};
 use ins_gps_sim::config::{sdf, ImuModelConfig, NoiseParams, SimConfig};
 
@@ -153,8 +156,7 @@ fn every_builtin_preset_loads_and_files_on_disk_match() {
 
 #[test]
 fn user_preset_files_and_their_errors() {
-    let dir = std::env::temp_dir().join(format!("ins_gps_sim_presets_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TempDir::new("presets");
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
@@ -192,7 +194,6 @@ fn user_preset_files_and_their_errors() {
     assert!(e.contains("imu_sdf"), "{e}");
     let e = presets::preset("/nonexistent/p.yaml", 250.0).unwrap_err().to_string();
     assert!(e.contains("/nonexistent/p.yaml") && e.contains("cannot read"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -67,7 +67,7 @@ enum Case {
     ScaleFactors21,
     /// Covariance propagated every 20 ms (5 IMU samples) with `I + sum F dt`.
     CovDecimated,
-    /// The node's default IMU: the x500 SDF block of seed 000 (`presets::X500_IMU`).
+    /// The node's default IMU: the x500 SDF block of Hybrid Navigation System Part 3 (`presets::X500_IMU`).
     X500,
     /// The x500 IMU with the 60 s GPS denial.
     X500Jammed,
@@ -246,7 +246,7 @@ fn consistent_with_decimated_covariance_propagation() {
     check(Case::CovDecimated, DURATION_S);
 }
 
-/// The node's default IMU (x500 SDF noise of seed 000: dynamic bias only).
+/// The node's default IMU (x500 SDF noise of Hybrid Navigation System Part 3: dynamic bias only).
 #[test]
 fn consistent_with_the_default_x500_imu() {
     check(Case::X500, DURATION_S);

@@ -1,4 +1,4 @@
-//! The MEMS deterministic error terms of seed 001 eq. 2 on a stationary IMU,
+//! The MEMS deterministic error terms of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy eq. 2 on a stationary IMU,
 //! and live reconfiguration of the IMU model.
 
 use ins_gps_sim::config::{ImuModelConfig, NoiseParams, TriadErrors};

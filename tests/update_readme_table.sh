@@ -2,7 +2,8 @@
 # Regenerates the README parameter table from the registry (between the markers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-table=$(cargo run -q --no-default-features --example params_table)
+# Default features: the example is built by `cargo test` (tests/run_all.sh step 1).
+table=$(cargo run -q --example params_table)
 python3 - "$table" <<'PY'
 import sys
 t = sys.argv[1].rstrip() + "\n"

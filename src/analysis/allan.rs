@@ -1,6 +1,6 @@
 //! Overlapping Allan deviation of a rate record (IEEE Std 952-1997 annex C,
 //! IEEE Std 1293-2018; Riley, *Handbook of Frequency Stability Analysis*,
-//! NIST SP 1065, section 5.2.4) and the graphical noise-term fits of seed 001's
+//! NIST SP 1065, section 5.2.4) and the graphical noise-term fits of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy's
 //! Figure 7.
 //!
 //! ## Definition

@@ -1,4 +1,4 @@
-//! `allan`: the Allan-deviation analysis of seed 001 (Figure 7).
+//! `allan`: the Allan-deviation analysis of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy (Figure 7).
 //!
 //! A long static record is generated from the configured IMU (preset, SDF or
 //! params file; default 2 h at the IMU rate, the vehicle at rest at the
@@ -45,18 +45,18 @@ pub struct AllanArgs {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Length of the simulated static record [s] (default 2 h).
-    #[arg(long, default_value_t = 7200.0, value_name = "S")]
+    #[arg(long, default_value_t = 7200.0, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// IMU sample rate of the simulated record [Hz] (default: the
     /// configuration's, e.g. 250 Hz for x500).
-    #[arg(long = "imu-rate", value_name = "HZ")]
+    #[arg(long = "imu-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub imu_rate: Option<f64>,
     /// Analyse this CSV of real IMU samples instead of simulating
     /// (columns t,gx,gy,gz,ax,ay,az with a header; s, rad/s, m/s^2).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// Cluster times per decade.
-    #[arg(long = "per-decade", default_value_t = 10, value_name = "N")]
+    #[arg(long = "per-decade", default_value_t = 10, value_name = "N", allow_negative_numbers = true)]
     pub per_decade: usize,
     /// Also write the simulated record to this CSV (the `--csv` format).
     #[arg(long = "save-record", value_name = "FILE")]
@@ -369,7 +369,7 @@ fn mean_of(v: impl Iterator<Item = f64>) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// The figure: gyro and accelerometer panels in the style of seed 001 Fig. 7.
+/// The figure: gyro and accelerometer panels in the style of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy Fig. 7.
 pub fn figure(report: &AllanReport) -> Figure {
     let mut panels = Vec::new();
     for (sensor, first, unit) in [("Gyroscopes", 0usize, "rad/s"), ("Accelerometers", 3usize, "m/s^2")] {
@@ -444,7 +444,17 @@ pub fn figure(report: &AllanReport) -> Figure {
 /// Run `allan` and print its tables. Returns the report and written files.
 pub fn run(args: &AllanArgs) -> Result<(AllanReport, Vec<PathBuf>), CliError> {
     let common = &args.common;
-    let per_decade = args.per_decade.clamp(1, 100);
+    if !(1..=100).contains(&args.per_decade) {
+        return Err(CliError::Usage(format!("--per-decade {}: must be an integer in [1, 100]", args.per_decade)));
+    }
+    let per_decade = args.per_decade;
+    // Outputs are checked before the computation (an unwritable --out or a
+    // --save-record in a folder that does not exist yet must not fail after
+    // a 2 h record was simulated).
+    common.check_out("allan")?;
+    if let Some(path) = &args.save_record {
+        super::common::check_writable(path, false).map_err(|r| CliError::Usage(format!("--save-record {}: {r}", path.display())))?;
+    }
     let (report, configured) = match &args.csv {
         Some(path) => {
             let (rec, timing) = csvio::read_imu_csv(path)?;
@@ -480,11 +490,14 @@ pub fn run(args: &AllanArgs) -> Result<(AllanReport, Vec<PathBuf>), CliError> {
             let rec = static_record(&cfg, args.duration, Some(&progress))?;
             progress.finish();
             if let Some(path) = &args.save_record {
+                if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(parent).map_err(|e| CliError::io(parent, e))?;
+                }
                 csvio::write_imu_csv(path, &rec)?;
                 super::common::say(&format!("wrote {}", path.display()));
             }
             let source = if !cfg.imu_source.preset.is_empty() {
-                format!("preset {}", cfg.imu_source.preset)
+                format!("preset {}", crate::config::presets::label(&cfg.imu_source.preset))
             } else if !cfg.imu_source.sdf.is_empty() {
                 format!("SDF {}", cfg.imu_source.sdf)
             } else {

@@ -70,7 +70,7 @@ impl CliError {
 #[derive(Args, Debug, Clone, Default)]
 pub struct CommonArgs {
     /// IMU error model: a built-in preset (x500, consumer, tactical,
-    /// navigation, adis16495) or the path of a preset YAML file.
+    /// navigation, adis16495, ideal) or the path of a preset YAML file.
     #[arg(long = "imu-preset", visible_alias = "preset", value_name = "NAME")]
     pub imu_preset: Option<String>,
     /// SDF file with a <sensor type="imu"> noise block (bare, model or world).
@@ -84,7 +84,7 @@ pub struct CommonArgs {
     #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
     pub params: Vec<String>,
     /// Random seed (first seed of a multi-seed command).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Output directory for PNG and CSV files (default ./ins_gps_sim_out/<command>).
     #[arg(long, value_name = "DIR")]
@@ -100,9 +100,20 @@ pub struct CommonArgs {
 impl CommonArgs {
     /// The output directory (created).
     pub fn out_dir(&self, command: &str) -> Result<PathBuf, CliError> {
-        let dir = self.out.clone().unwrap_or_else(|| PathBuf::from("ins_gps_sim_out").join(command));
-        std::fs::create_dir_all(&dir).map_err(|e| CliError::io(&dir, e))?;
+        let dir = self.out_path(command);
+        std::fs::create_dir_all(&dir).map_err(|e| CliError::Usage(format!("--out {}: cannot write there: {e}", dir.display())))?;
         Ok(dir)
+    }
+
+    fn out_path(&self, command: &str) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| PathBuf::from("ins_gps_sim_out").join(command))
+    }
+
+    /// Check, before computing, that [`Self::out_dir`] will succeed, without
+    /// creating anything (see [`check_writable`]).
+    pub fn check_out(&self, command: &str) -> Result<(), CliError> {
+        let dir = self.out_path(command);
+        check_writable(&dir, true).map_err(|r| CliError::Usage(format!("--out {}: {r}", dir.display())))
     }
 
     /// Whether a params file or `-p` sets `name` (read only to decide whether
@@ -172,6 +183,32 @@ impl CommonArgs {
             None => Ok(self.config(&[], &[])?.seed),
         }
     }
+}
+
+/// Whether `path` (a directory when `is_dir`, else a file) can be created
+/// and written later: its nearest existing ancestor must be a directory
+/// that accepts a file (a probe file is written there and removed), and an
+/// existing `path` must be of the right kind. Creates nothing.
+pub fn check_writable(path: &Path, is_dir: bool) -> Result<(), String> {
+    if path.exists() {
+        if is_dir != path.is_dir() {
+            return Err(if is_dir { "exists and is not a directory".into() } else { "is a directory, not a file".into() });
+        }
+    }
+    let mut p: &Path = if is_dir { path } else { path.parent().unwrap_or(Path::new(".")) };
+    while !p.as_os_str().is_empty() && !p.exists() {
+        p = p.parent().unwrap_or(Path::new(""));
+    }
+    if p.as_os_str().is_empty() {
+        p = Path::new(".");
+    }
+    if !p.is_dir() {
+        return Err(format!("cannot write there: {} is not a directory", p.display()));
+    }
+    let probe = p.join(format!(".ins_gps_sim_write_check_{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| format!("cannot write there: {e}"))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// Print a line on stdout, ignoring errors (a closed pipe, `| head`, must

@@ -205,16 +205,30 @@ pub fn write_imu_csv(path: &Path, rec: &ImuRecord) -> Result<(), CliError> {
 mod tests {
     use super::*;
 
-    fn tmp(name: &str, text: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("ins_gps_sim_csv_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
+    /// A directory removed when dropped (also when the test fails).
+    struct Scratch(std::path::PathBuf);
+    impl Scratch {
+        fn new(name: &str) -> Scratch {
+            let d = std::env::temp_dir().join(format!("ins_gps_sim_csv_{name}_{}", std::process::id()));
+            std::fs::create_dir_all(&d).unwrap();
+            Scratch(d)
+        }
+        fn file(&self, name: &str, text: &str) -> std::path::PathBuf {
+            let p = self.0.join(name);
+            std::fs::write(&p, text).unwrap();
+            p
+        }
+    }
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
     }
 
     #[test]
     fn reads_and_rejects_with_line_numbers() {
+        let dir = Scratch::new("read");
+        let tmp = |name: &str, text: &str| dir.file(name, text);
         let p = tmp("ok.csv", "# comment\nt,gx,gy,gz,ax,ay,az\n0,1,2,3,4,5,6\n\n0.01,1,2,3,4,5,6\n0.02,1,2,3,4,5,6\n");
         let (r, t) = read_imu_csv(&p).unwrap();
         assert_eq!(r.len(), 3);
@@ -242,9 +256,8 @@ mod tests {
             gyro: [vec![1e-5, 2e-5, -3e-5], vec![0.1, 0.2, 0.3], vec![0.0; 3]],
             accel: [vec![0.01; 3], vec![-0.02; 3], vec![-9.80665; 3]],
         };
-        let dir = std::env::temp_dir().join(format!("ins_gps_sim_csv_rt_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("rt.csv");
+        let dir = Scratch::new("rt");
+        let p = dir.0.join("rt.csv");
         write_imu_csv(&p, &rec).unwrap();
         assert_eq!(read_imu_csv(&p).unwrap().0, rec);
     }

@@ -1,4 +1,4 @@
-//! `drift`: seed 000's experiment done properly: how far each grade of IMU
+//! `drift`: Hybrid Navigation System Part 3's experiment done properly: how far each grade of IMU
 //! dead-reckons without GPS.
 //!
 //! For each grade (a preset name, a preset YAML or an SDF file; default
@@ -13,7 +13,7 @@
 //!   at the truth (as a barometer would), isolating the horizontal channels;
 //!   the default `free` is the pure inertial navigator, whose vertical
 //!   channel diverges (it is reported too).
-//! - `--model 1d`: seed 000's model: the forward accelerometer's error (bias
+//! - `--model 1d`: Hybrid Navigation System Part 3's model: the forward accelerometer's error (bias
 //!   plus white noise, from the same sensor model) integrated twice with the
 //!   seed's Euler scheme, no gravity, no attitude.
 //!
@@ -59,7 +59,7 @@ pub enum DriftModel {
     /// Full 3D strapdown on WGS-84.
     #[value(name = "3d")]
     ThreeD,
-    /// Seed 000's 1D double integration.
+    /// Hybrid Navigation System Part 3's 1D double integration.
     #[value(name = "1d")]
     OneD,
     /// Both, side by side.
@@ -86,10 +86,10 @@ pub struct DriftArgs {
     #[arg(long, value_delimiter = ',', value_name = "LIST")]
     pub grades: Option<Vec<String>>,
     /// Time without GPS [s].
-    #[arg(long, default_value_t = 600.0, value_name = "S")]
+    #[arg(long, default_value_t = 600.0, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// Number of seeds per grade (--seed, --seed + 1, ...).
-    #[arg(long, default_value_t = 10, value_name = "N")]
+    #[arg(long, default_value_t = 10, value_name = "N", allow_negative_numbers = true)]
     pub seeds: u64,
     /// Integration model.
     #[arg(long, value_enum, default_value = "3d")]
@@ -97,14 +97,14 @@ pub struct DriftArgs {
     /// Vertical channel of the 3D model.
     #[arg(long, value_enum, default_value = "free")]
     pub vertical: Vertical,
-    /// IMU rate [Hz] (default 100 Hz, seed 000's dt = 0.01 s).
-    #[arg(long = "imu-rate", value_name = "HZ")]
+    /// IMU rate [Hz] (default 100 Hz, Hybrid Navigation System Part 3's dt = 0.01 s).
+    #[arg(long = "imu-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub imu_rate: Option<f64>,
     /// Interval of the recorded error curves [s].
-    #[arg(long = "record-dt", default_value_t = 1.0, value_name = "S")]
+    #[arg(long = "record-dt", default_value_t = 1.0, value_name = "S", allow_negative_numbers = true)]
     pub record_dt: f64,
     /// Worker threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
 }
 
@@ -216,7 +216,7 @@ pub fn run_3d(cfg: &SimConfig, duration_s: f64, record_dt_s: f64, vertical: Vert
     Ok(run)
 }
 
-/// One run of seed 000's 1D model on the forward accelerometer.
+/// One run of Hybrid Navigation System Part 3's 1D model on the forward accelerometer.
 pub fn run_1d(cfg: &SimConfig, duration_s: f64, record_dt_s: f64) -> Result<DriftRun, CliError> {
     let mut sim = Simulator::new(cfg.clone())?;
     let (truth0, s0) = first_imu(&mut sim)?;
@@ -234,7 +234,7 @@ pub fn run_1d(cfg: &SimConfig, duration_s: f64, record_dt_s: f64) -> Result<Drif
         let Ok(SimEvent::Imu { truth, sample }) = sim.step() else { continue };
         let dt = ns_to_s(sample.t_ns - prev_t);
         prev_t = sample.t_ns;
-        // Seed 000: v[i] = v[i-1] + a[i] dt; p[i] = p[i-1] + v[i] dt.
+        // Hybrid Navigation System Part 3: v[i] = v[i-1] + a[i] dt; p[i] = p[i-1] + v[i] dt.
         let a = sample.accel.x - truth.f_ib_b.x;
         v += a * dt;
         p += v * dt;
@@ -325,13 +325,9 @@ fn grade_source(g: &str) -> (&'static str, &str) {
     }
 }
 
-/// Short label of a grade (file stem for paths).
+/// Label of a grade: a preset file's `name:` (see `presets::label`).
 fn grade_label(g: &str) -> String {
-    if g.contains('/') || g.contains('.') {
-        Path::new(g).file_stem().map_or_else(|| g.to_string(), |s| s.to_string_lossy().into_owned())
-    } else {
-        g.to_string()
-    }
+    crate::config::presets::label(g)
 }
 
 /// Everything `drift` computed.
@@ -463,7 +459,7 @@ pub fn table(report: &DriftReport) -> Table {
     t.note("  evaluated with each seed's drawn biases (Gazebo turn-on biases have a random sign) and the white-noise densities.");
     t.note("3d: Schuler loop dp = b (1 - cos wt)/w^2 + g bg (t - sin(wt)/w)/w^2 per horizontal axis, w = sqrt(g/(R+h)), 84 min period;");
     t.note("    noise var = n_a^2/w^3 (wt/2 - sin(2wt)/4) + g^2 n_g^2/w^5 (3wt/2 - 2 sin(wt) + sin(2wt)/4); small-angle: valid while tilt << 0.1 rad.");
-    t.note("1d: seed 000's double integration of the forward accelerometer: p = b t^2/2, sigma = n t^1.5/sqrt(3).");
+    t.note("1d: Hybrid Navigation System Part 3's double integration of the forward accelerometer: p = b t^2/2, sigma = n t^1.5/sqrt(3).");
     if report.vertical == Vertical::Free {
         t.note("height err: mean height error of the free (unstable) vertical channel, b_D (cosh(w_v t) - 1)/w_v^2, w_v^2 = 2g/R.");
     }
@@ -481,7 +477,7 @@ pub fn figure(report: &DriftReport) -> Figure {
     }
     for m in models {
         let title = match m {
-            DriftModel::OneD => "1D double integration (seed 000's model)".to_string(),
+            DriftModel::OneD => "1D double integration (Hybrid Navigation System Part 3's model)".to_string(),
             _ => format!("3D strapdown, WGS-84{}", if report.vertical == Vertical::Hold { " (height held)" } else { "" }),
         };
         let mut p = Panel::new(title, "time since GPS loss [s]", "horizontal position error [m]")
@@ -559,11 +555,15 @@ pub fn write_outputs(report: &DriftReport, dir: &Path, no_plot: bool) -> Result<
     files.push(p);
     let mut rows = Vec::new();
     for g in &report.results {
-        let mut times = vec![60.0, 300.0, report.duration_s];
-        times.retain(|&x| x <= report.duration_s + 1e-9);
+        // The table's times: 60 s and 300 s when shorter than the run, and
+        // its end, each once (a run of 60 s or 300 s gave its last row twice).
+        let mut times = vec![60.0, 300.0];
+        times.retain(|&x| x < report.duration_s - 1e-9);
+        times.push(report.duration_s);
+        let mut idx: Vec<usize> = times.iter().filter_map(|&tt| g.index_at(tt)).collect();
+        idx.dedup();
         for r in &g.runs {
-            for &tt in &times {
-                let Some(i) = g.index_at(tt) else { continue };
+            for &i in &idx {
                 let pr = &r.predicted[i];
                 rows.push(vec![
                     Cell::from(model_name(g.model)),
@@ -592,6 +592,8 @@ pub fn write_outputs(report: &DriftReport, dir: &Path, no_plot: bool) -> Result<
 
 /// Run `drift`, print the table, write the files.
 pub fn run(args: &DriftArgs) -> Result<(DriftReport, Vec<PathBuf>), CliError> {
+    // An unwritable --out must fail before the computation, not after it.
+    args.common.check_out("drift")?;
     let report = compute(args)?;
     if report.results.is_empty() {
         return Err(CliError::Interrupted);

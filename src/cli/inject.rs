@@ -1,4 +1,4 @@
-//! `inject`: seed 001's error-injection experiments through the INS/GPS EKF.
+//! `inject`: the error-injection experiments of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy through the INS/GPS EKF.
 //!
 //! A 250 s flight (scenario `drone_flight`: take-off, climbs, turns, a figure
 //! eight, loiter) with IMU and GPS at 100 Hz, through the navigation filter
@@ -63,36 +63,40 @@ use crate::types::{ns_to_s, s_to_ns};
 pub struct InjectArgs {
     #[command(flatten)]
     pub common: CommonArgs,
+    /// Built-in scenario (stationary, straight_cruise, drone_flight, circle;
+    /// default drone_flight, the paper's kind of flight).
+    #[arg(long, value_name = "NAME")]
+    pub scenario: Option<String>,
     /// Flight time [s].
-    #[arg(long, default_value_t = 250.0, value_name = "S")]
+    #[arg(long, default_value_t = 250.0, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// When the injected errors start, and GPS is lost in the denied runs [s].
-    #[arg(long = "inject-at", default_value_t = 10.0, value_name = "S")]
+    #[arg(long = "inject-at", default_value_t = 10.0, value_name = "S", allow_negative_numbers = true)]
     pub inject_at: f64,
     /// Injected accelerometer bias, each axis [m/s^2].
-    #[arg(long = "accel-bias", default_value_t = 0.05, value_name = "M_S2")]
+    #[arg(long = "accel-bias", default_value_t = 0.05, value_name = "M_S2", allow_negative_numbers = true)]
     pub accel_bias: f64,
     /// Injected gyro bias, each axis [deg/s].
-    #[arg(long = "gyro-bias", default_value_t = 0.001, value_name = "DEG_S")]
+    #[arg(long = "gyro-bias", default_value_t = 0.001, value_name = "DEG_S", allow_negative_numbers = true)]
     pub gyro_bias: f64,
     /// Injected accelerometer white noise [mg/sqrt(Hz)].
-    #[arg(long = "accel-noise", default_value_t = 0.17, value_name = "MG_RTHZ")]
+    #[arg(long = "accel-noise", default_value_t = 0.17, value_name = "MG_RTHZ", allow_negative_numbers = true)]
     pub accel_noise: f64,
     /// Injected gyro white noise [deg/s/sqrt(Hz)].
-    #[arg(long = "gyro-noise", default_value_t = 0.03, value_name = "DEG_S_RTHZ")]
+    #[arg(long = "gyro-noise", default_value_t = 0.03, value_name = "DEG_S_RTHZ", allow_negative_numbers = true)]
     pub gyro_noise: f64,
     /// IMU rate [Hz] (default 100, the paper's).
-    #[arg(long = "imu-rate", value_name = "HZ")]
+    #[arg(long = "imu-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub imu_rate: Option<f64>,
     /// GPS rate [Hz] (default 100, the paper's).
-    #[arg(long = "gps-rate", value_name = "HZ")]
+    #[arg(long = "gps-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub gps_rate: Option<f64>,
     /// Give the filter the injected sensor's model (default: it keeps the
     /// normal sensor's and does not know about the injected errors).
     #[arg(long = "filter-knows")]
     pub filter_knows: bool,
     /// Worker threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
 }
 
@@ -375,6 +379,9 @@ pub fn compute(args: &InjectArgs) -> Result<InjectReport, CliError> {
     if let Some(r) = args.imu_rate {
         forced.push(("imu_rate_hz", dbl(r)));
     }
+    if let Some(sc) = &args.scenario {
+        forced.push(("scenario", text(sc)));
+    }
     let mut base = args.common.config(&defaults, &forced)?;
     // The node's parameter registry caps gps_rate_hz at 50 Hz (a receiver's
     // rate); the paper fuses GPS at 100 Hz, which the simulator supports, so
@@ -400,7 +407,7 @@ pub fn compute(args: &InjectArgs) -> Result<InjectReport, CliError> {
     progress.finish();
     let runs = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
     let imu_source = if !base.imu_source.preset.is_empty() {
-        format!("preset {}", base.imu_source.preset)
+        format!("preset {}", crate::config::presets::label(&base.imu_source.preset))
     } else if !base.imu_source.sdf.is_empty() {
         format!("SDF {}", base.imu_source.sdf)
     } else {
@@ -528,7 +535,7 @@ pub fn figure(rep: &InjectReport) -> Figure {
         }
     }
     let title = format!(
-        "Error injection (seed 001): {} {:.0} s, IMU and GPS at {} / {} Hz, errors from {} s",
+        "Error injection (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy): {} {:.0} s, IMU and GPS at {} / {} Hz, errors from {} s",
         rep.scenario,
         rep.duration_s,
         fmt_tick(rep.imu_rate_hz),
@@ -587,6 +594,8 @@ pub fn write_outputs(rep: &InjectReport, dir: &Path, no_plot: bool) -> Result<Ve
 
 /// Run `inject`, print the tables, write the files.
 pub fn run(args: &InjectArgs) -> Result<(InjectReport, Vec<PathBuf>), CliError> {
+    // An unwritable --out must fail before the computation, not after it.
+    args.common.check_out("inject")?;
     let rep = compute(args)?;
     for t in tables(&rep) {
         super::common::say(&t.render());

@@ -256,7 +256,8 @@ impl LineWriter {
 /// increasing. Returns (line number, values) per data line.
 pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, week_sow: bool) -> Result<Vec<(usize, Vec<f64>)>, CliError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    // A missing or unreadable input is bad input (exit 2), as for every other input file.
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::InputFile { file: file.clone(), reason: format!("cannot read: {e}") })?;
     let mut out = Vec::with_capacity(text.len() / 100 + 1);
     let mut prev: Option<(f64, usize)> = None;
     let want = columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ");
@@ -461,7 +462,7 @@ impl Options {
     /// options file's directory when the file exists there, else from the
     /// working directory (as KF-GINS does).
     pub fn load(path: &Path) -> Result<LoadedOptions, CliError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| CliError::InputFile { file: path.display().to_string(), reason: format!("cannot read: {e}") })?;
         let mut lo = Self::parse(&text, &path.display().to_string())?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let o = &mut lo.options;

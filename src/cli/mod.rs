@@ -43,12 +43,12 @@ pub use common::{CliError, CommonArgs};
 pub enum Command {
     /// Allan deviation of a simulated static IMU record or a CSV of real
     /// samples: fitted random walk, bias instability and rate random walk
-    /// beside the configured values (seed 001, Fig. 7).
+    /// beside the configured values (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, Fig. 7).
     Allan(allan::AllanArgs),
     /// Dead-reckoning drift by IMU grade without GPS: full 3D strapdown (or
-    /// seed 000's 1D model) over several seeds, beside the closed forms.
+    /// Hybrid Navigation System Part 3's 1D model) over several seeds, beside the closed forms.
     Drift(drift::DriftArgs),
-    /// Seed 001's error injection: a 250 s flight through the INS/GPS EKF,
+    /// The error injection of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy: a 250 s flight through the INS/GPS EKF,
     /// normal / injected bias / injected white noise, with and without GPS.
     Inject(inject::InjectArgs),
     /// Filter consistency over N seeded runs of a scenario (jamming windows

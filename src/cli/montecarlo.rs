@@ -66,35 +66,35 @@ pub struct MonteCarloArgs {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Number of runs (seeds --seed, --seed + 1, ...).
-    #[arg(long, default_value_t = 100, value_name = "N")]
+    #[arg(long, default_value_t = 100, value_name = "N", allow_negative_numbers = true)]
     pub runs: usize,
     /// Built-in scenario (stationary, straight_cruise, drone_flight, circle).
     #[arg(long, value_name = "NAME")]
     pub scenario: Option<String>,
     /// Duration of each run [s].
-    #[arg(long, default_value_t = 600.0, value_name = "S")]
+    #[arg(long, default_value_t = 600.0, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// IMU rate [Hz] (default: the configuration's, 250).
-    #[arg(long = "imu-rate", value_name = "HZ")]
+    #[arg(long = "imu-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub imu_rate: Option<f64>,
     /// GPS rate [Hz] (default: the configuration's, 10).
-    #[arg(long = "gps-rate", value_name = "HZ")]
+    #[arg(long = "gps-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub gps_rate: Option<f64>,
     /// GPS jamming window START:END[:denied|degraded] in seconds; may repeat.
     #[arg(long = "jam", value_name = "START:END[:MODE]", value_parser = parse_jam)]
     pub jam: Vec<JamWindow>,
     /// Evaluation period [s].
-    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    #[arg(long, default_value_t = 1.0, value_name = "S", allow_negative_numbers = true)]
     pub epoch: f64,
     /// Error states of the filter: 15 or 21.
     #[arg(long, value_enum, default_value = "15")]
     pub states: States,
     /// Covariance propagation period of the filter [s] (0 = every IMU
     /// sample; e.g. 0.01 for throughput, see `ins.cov_predict_period_s`).
-    #[arg(long = "cov-period", default_value_t = 0.0, value_name = "S")]
+    #[arg(long = "cov-period", default_value_t = 0.0, value_name = "S", allow_negative_numbers = true)]
     pub cov_period: f64,
     /// Worker threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
 }
 
@@ -467,7 +467,7 @@ pub fn compute_setup(setup: &McSetup, threads: usize, quiet: bool) -> Result<McR
     }
     let epochs = aggregate(setup, &runs);
     let c = &setup.configs[0];
-    let imu_source = if !c.imu_source.sdf.is_empty() { format!("SDF {}", c.imu_source.sdf) } else { format!("preset {}", c.imu_source.preset) };
+    let imu_source = if !c.imu_source.sdf.is_empty() { format!("SDF {}", c.imu_source.sdf) } else { format!("preset {}", crate::config::presets::label(&c.imu_source.preset)) };
     Ok(McReport {
         scenario: c.scenario.clone(),
         imu_source,
@@ -739,6 +739,8 @@ pub fn write_outputs(rep: &McReport, dir: &Path, no_plot: bool) -> Result<Vec<Pa
 /// Run `montecarlo`: compute, print, write. After Ctrl-C the completed runs
 /// are still reported and written, then the command exits as interrupted.
 pub fn run(args: &MonteCarloArgs) -> Result<(McReport, Vec<PathBuf>), CliError> {
+    // An unwritable --out must fail before the computation, not after it.
+    args.common.check_out("montecarlo")?;
     let rep = compute(args)?;
     for t in tables(&rep) {
         super::common::say(&t.render());

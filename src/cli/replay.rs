@@ -101,19 +101,19 @@ pub struct ReplayArgs {
     #[arg(long, value_enum, default_value = "15")]
     pub states: States,
     /// Covariance propagation period [s] (0 = every IMU sample).
-    #[arg(long = "cov-period", default_value_t = 0.0, value_name = "S")]
+    #[arg(long = "cov-period", default_value_t = 0.0, value_name = "S", allow_negative_numbers = true)]
     pub cov_period: f64,
     /// Also write the standard deviations (navstd.txt).
     #[arg(long)]
     pub std: bool,
     /// Write every N-th epoch.
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_name = "N", allow_negative_numbers = true)]
     pub every: u64,
     /// Start time [s of week] (instead of the options' starttime).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub start: Option<f64>,
     /// End time [s of week] (instead of the options' endtime).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub end: Option<f64>,
     /// `--imu-preset` / `--imu-sdf` replace the options' IMU noise by that
     /// IMU's (as the filter models it); `--out`, `--quiet`, `--no-plot` as usual.
@@ -613,6 +613,8 @@ pub fn write_outputs(rep: &ReplayReport, dir: &Path, no_plot: bool) -> Result<Ve
 
 /// Run `replay`: print the summary and the error table, write the files.
 pub fn run(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
+    // An unwritable --out must fail before the computation, not after it.
+    args.common.check_out("replay")?;
     let mut rep = compute(args)?;
     for w in &rep.warnings {
         super::common::warn(&format!("warning: {w}"));

@@ -67,13 +67,13 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "NAME")]
     pub scenario: Option<String>,
     /// Duration [s].
-    #[arg(long, default_value_t = 600.0, value_name = "S")]
+    #[arg(long, default_value_t = 600.0, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// IMU rate [Hz] (default: the configuration's, 250).
-    #[arg(long = "imu-rate", value_name = "HZ")]
+    #[arg(long = "imu-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub imu_rate: Option<f64>,
     /// GPS rate [Hz] (default: the configuration's, 10).
-    #[arg(long = "gps-rate", value_name = "HZ")]
+    #[arg(long = "gps-rate", value_name = "HZ", allow_negative_numbers = true)]
     pub gps_rate: Option<f64>,
     /// GPS jamming window START:END[:denied|degraded] in seconds; may repeat.
     #[arg(long = "jam", value_name = "START:END[:MODE]", value_parser = parse_jam)]
@@ -82,13 +82,13 @@ pub struct SimulateArgs {
     #[arg(long = "lever-arm", value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub lever_arm: Option<[f64; 3]>,
     /// GPS week of scenario time 0.
-    #[arg(long = "gps-week", default_value_t = kfgins::DEFAULT_WEEK, value_name = "WEEK")]
+    #[arg(long = "gps-week", default_value_t = kfgins::DEFAULT_WEEK, value_name = "WEEK", allow_negative_numbers = true)]
     pub gps_week: u32,
     /// GPS seconds of week of scenario time 0.
-    #[arg(long = "gps-sow", default_value_t = 0.0, value_name = "S")]
+    #[arg(long = "gps-sow", default_value_t = 0.0, value_name = "S", allow_negative_numbers = true)]
     pub gps_sow: f64,
     /// Write the truth at every N-th IMU epoch.
-    #[arg(long = "truth-every", default_value_t = 1, value_name = "N")]
+    #[arg(long = "truth-every", default_value_t = 1, value_name = "N", allow_negative_numbers = true)]
     pub truth_every: u64,
 }
 
@@ -320,7 +320,7 @@ pub fn write_dataset(setup: &SimulateSetup, dir: &Path, progress: Option<&Progre
     // Paths relative to the options file (replay resolves them from there).
     let opts = options_for(setup, &generated.first_truth, Path::new(IMU_FILE), Path::new(GNSS_FILE), Path::new(TRUTH_FILE));
     let c = &setup.cfg;
-    let source = if !c.imu_source.sdf.is_empty() { format!("SDF {}", c.imu_source.sdf) } else { format!("preset {}", c.imu_source.preset) };
+    let source = if !c.imu_source.sdf.is_empty() { format!("SDF {}", c.imu_source.sdf) } else { format!("preset {}", crate::config::presets::label(&c.imu_source.preset)) };
     let jams: Vec<String> = c.jam_windows.iter().map(|w| format!("{}-{} s {:?}", w.start_s, w.end_s, w.mode)).collect();
     let header = vec![
         "KF-GINS options written by ins_gps_sim simulate".to_string(),

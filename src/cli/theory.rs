@@ -58,7 +58,7 @@
 //! through a changing attitude) the response is the convolution with the
 //! impulse response `sinh(w_v s)/w_v`: [`vertical_response_series`].
 //!
-//! ## The 1D model of seed 000
+//! ## The 1D model of Hybrid Navigation System Part 3
 //!
 //! Double integration without gravity or Earth: `p = b t^2 / 2`, and white
 //! noise of density `n` gives `sigma_p = n t^(3/2) / sqrt(3)`.
@@ -190,7 +190,7 @@ pub fn vertical_response_series(t: &[f64], b_d: &[f64], w: f64) -> Vec<f64> {
     out
 }
 
-/// 1D double integration (seed 000): mean error of a constant bias.
+/// 1D double integration (Hybrid Navigation System Part 3): mean error of a constant bias.
 pub fn one_d_bias(b: f64, t: f64) -> f64 {
     0.5 * b * t * t
 }

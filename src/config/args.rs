@@ -228,28 +228,37 @@ pub fn build_config_from_values(values: &[(String, ParamValue)]) -> Result<SimCo
     build_from(values.iter().map(|(n, v)| Setting { origin: Origin::CommandLine, name: n.clone(), value: v.clone() }).collect())
 }
 
+/// A registry reason as a start-up error: nothing is kept at start-up (the
+/// program stops), so the run-time "; keeping <old value>" is dropped.
+pub fn startup_reason(r: String) -> String {
+    match r.find("; keeping ") {
+        Some(i) => r[..i].to_string(),
+        None => r,
+    }
+}
+
 fn build_from(settings: Vec<Setting>) -> Result<SimConfig, ConfigError> {
     let mut cfg = SimConfig::default();
     for s in &settings {
         if params::find(&s.name).is_none() {
             // validate() gives the "unknown parameter ... did you mean" reason.
-            return Err(s.err(params::validate(&cfg, &s.name, &s.value).err().unwrap_or_default()));
+            return Err(s.err(startup_reason(params::validate(&cfg, &s.name, &s.value).err().unwrap_or_default())));
         }
     }
     let last = |name: &str| settings.iter().rev().find(|s| s.name == name);
     // What the IMU source depends on first: seed (signs), rate (conversion), sensor name.
     for key in ["seed", "imu_rate_hz", "imu_sdf_sensor"] {
         if let Some(s) = last(key) {
-            params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(r))?;
+            params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(startup_reason(r)))?;
         }
     }
     // The IMU source: the last non-empty imu_preset / imu_sdf (an empty one means "none").
     let empty = |v: &ParamValue| matches!(v, ParamValue::String(s) if s.is_empty());
     if let Some(s) = settings.iter().rev().find(|s| (s.name == "imu_preset" || s.name == "imu_sdf") && !empty(&s.value)) {
-        params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(r))?;
+        params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(startup_reason(r)))?;
     }
     for s in settings.iter().filter(|s| !SOURCE_KEYS.contains(&s.name.as_str())) {
-        params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(r))?;
+        params::apply(&mut cfg, &s.name, &s.value).map_err(|r| s.err(startup_reason(r)))?;
     }
     if let Err(r) = params::check_consistency(&cfg) {
         // Blame the setting of either timeout that came last.

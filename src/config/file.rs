@@ -258,7 +258,12 @@ fn locate<S: AsRef<str>>(text: &str, keys: &[S]) -> Option<usize> {
 /// Apply parameters read from `file` to `cfg` in order, through the registry.
 pub fn apply_params(cfg: &mut SimConfig, entries: &[FileParam], file: &str) -> Result<(), ConfigError> {
     for e in entries {
-        params::apply(cfg, &e.name, &e.value).map_err(|reason| ConfigError::ParamsFile { file: file.into(), param: e.name.clone(), line: e.line, reason })?;
+        params::apply(cfg, &e.name, &e.value).map_err(|reason| ConfigError::ParamsFile {
+            file: file.into(),
+            param: e.name.clone(),
+            line: e.line,
+            reason: super::args::startup_reason(reason),
+        })?;
     }
     Ok(())
 }

@@ -26,7 +26,7 @@ pub struct NoiseParams {
     pub precision: f64,
 }
 
-/// Deterministic MEMS errors of one sensor triad (seed 001, eq. 2), applied as
+/// Deterministic MEMS errors of one sensor triad (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, eq. 2), applied as
 /// `y = (I + diag(scale_factor) + M) x [+ G a]` before the SDF noise.
 /// Values are the actual errors of this unit (dimensionless / rad / (rad/s)/(m/s^2)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -267,7 +267,7 @@ impl Default for TruthConfig {
 /// The simulator's full configuration.
 ///
 /// `SimConfig::default()` is the node's default: the `drone_flight`
-/// scenario with the x500 IMU noise of seed 000 ([`presets::X500_IMU`]) and
+/// scenario with the x500 IMU noise of Hybrid Navigation System Part 3 ([`presets::X500_IMU`]) and
 /// PX4's GPS noise defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -370,7 +370,7 @@ pub struct InsSettings {
 
 impl Default for InsSettings {
     /// The defaults of `ins::InsConfig`; the `custom` IMU values are the x500
-    /// SDF block of seed 000 at 250 Hz (`ins::config::FilterImuSpec::default`):
+    /// SDF block of Hybrid Navigation System Part 3 at 250 Hz (`ins::config::FilterImuSpec::default`):
     /// densities 4.36e-5 / sqrt(250) and 1.96e-4 / sqrt(250), bias sigma
     /// `dynamic_bias_stddev * sqrt(tau / 2)` with tau = 400 s.
     fn default() -> Self {
@@ -482,6 +482,32 @@ pub enum ConfigError {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// A parser's reason, short enough for one line: a quoted excerpt of the
+/// input longer than 40 characters (serde quotes a whole garbage file as
+/// "invalid type: string ...") is cut, and the whole is capped at 300.
+pub fn short_reason(reason: &str) -> String {
+    let mut out = String::new();
+    let mut rest = reason;
+    while let Some(a) = rest.find('"') {
+        let Some(len) = rest[a + 1..].find('"') else { break };
+        out.push_str(&rest[..=a]);
+        let quoted = &rest[a + 1..a + 1 + len];
+        if quoted.chars().count() > 40 {
+            out.extend(quoted.chars().take(40));
+            out.push_str("...");
+        } else {
+            out.push_str(quoted);
+        }
+        out.push('"');
+        rest = &rest[a + 2 + len..];
+    }
+    out.push_str(rest);
+    if out.chars().count() > 300 {
+        out = out.chars().take(300).collect::<String>() + "...";
+    }
+    out.replace('\n', " ")
 }
 
 fn loc(line: &Option<usize>, col: &Option<usize>) -> String {

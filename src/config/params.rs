@@ -1284,9 +1284,10 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
-        // 13 general (with use_sim_time and publish_batch_ms) + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment)
-        // + 9 g-sensitivity + 15 truth + 3 INS outputs + 20 INS filter (8 structure, 12 GPS aiding).
-        assert_eq!(n, 13 + 7 + 2 * 30 + 9 + 15 + 3 + 20);
+        // 13 general (with use_sim_time and publish_batch_ms) + 8 GPS (with gps_ideal) + 2 x (21 noise + 3 SF + 6 misalignment)
+        // + 9 g-sensitivity + 16 truth (with truth.reliable) + 3 INS outputs + 21 INS filter (8 structure,
+        // 13 GPS aiding with ins.gps.quality_checks).
+        assert_eq!(n, 13 + 8 + 2 * 30 + 9 + 16 + 3 + 21);
     }
 
     #[test]

@@ -3,11 +3,11 @@
 //!
 //! | name | file | what |
 //! |---|---|---|
-//! | `x500` (default) | `params/x500_imu.sdf` | the SDF noise block of seed 000 section 4 |
-//! | `consumer` | `params/consumer.yaml` | low-cost MEMS, seed 000 section 3 |
-//! | `tactical` | `params/tactical.yaml` | HG4930-class MEMS, seed 000 section 3 |
-//! | `navigation` | `params/navigation.yaml` | FOG/RLG class, seed 000 section 3 |
-//! | `adis16495` | `params/adis16495.yaml` | seed 001 Table 1 |
+//! | `x500` (default) | `params/x500_imu.sdf` | the SDF noise block of Hybrid Navigation System Part 3 section 4 |
+//! | `consumer` | `params/consumer.yaml` | low-cost MEMS, Hybrid Navigation System Part 3 section 3 |
+//! | `tactical` | `params/tactical.yaml` | HG4930-class MEMS, Hybrid Navigation System Part 3 section 3 |
+//! | `navigation` | `params/navigation.yaml` | FOG/RLG class, Hybrid Navigation System Part 3 section 3 |
+//! | `adis16495` | `params/adis16495.yaml` | Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy Table 1 |
 //! | `ideal` | `params/ideal.yaml` | a perfect IMU: every error term zero |
 //!
 //! A user preset is a YAML file of the same form; `imu_preset` accepts its
@@ -138,8 +138,25 @@ pub fn load(name: &str, imu_rate_hz: f64, seed: Option<u64>) -> Result<LoadedPre
 pub fn parse_preset_yaml(text: &str, file: &str) -> Result<DatasheetPreset, ConfigError> {
     serde_yaml_ng::from_str(text).map_err(|e| {
         let loc = e.location();
-        ConfigError::Yaml { file: file.into(), line: loc.as_ref().map(|l| l.line()), col: loc.as_ref().map(|l| l.column()), reason: e.to_string() }
+        ConfigError::Yaml { file: file.into(), line: loc.as_ref().map(|l| l.line()), col: loc.as_ref().map(|l| l.column()), reason: super::short_reason(&e.to_string()) }
     })
+}
+
+/// How to call a preset in tables and plots: a built-in name as it is; a
+/// preset file by its `name:` (falling back to the file stem when the file
+/// cannot be read); an SDF file by its stem.
+pub fn label(name: &str) -> String {
+    if !is_preset_path(name) {
+        return name.to_string();
+    }
+    let stem = || std::path::Path::new(name).file_stem().map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
+    if name.ends_with(".sdf") {
+        return stem();
+    }
+    match std::fs::read_to_string(name).ok().and_then(|t| serde_yaml_ng::from_str::<DatasheetPreset>(&t).ok()) {
+        Some(p) if !p.name.trim().is_empty() => p.name.trim().to_string(),
+        _ => stem(),
+    }
 }
 
 /// A number for every element, or a list with one value per element.

@@ -1,7 +1,7 @@
 //! Reading Gazebo SDF noise blocks (`<sensor type="imu">`, `<sensor type="navsat">`).
 //!
 //! Accepts a bare `<sensor type="imu">` element (such as `params/x500_imu.sdf`,
-//! the block of seed 000 section 4), or any SDF document that contains one: a
+//! the block of Hybrid Navigation System Part 3 section 4), or any SDF document that contains one: a
 //! `model.sdf`, a world file. The noise elements follow sdformat's
 //! `noise.sdf` and gz-sensors' use of them (interfaces.md section 1):
 //!

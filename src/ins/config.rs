@@ -55,10 +55,10 @@ pub struct FilterImuSpec {
 }
 
 impl Default for FilterImuSpec {
-    /// The x500 SDF block of seed 000 (section 4) at 250 Hz: gyro stddev
+    /// The x500 SDF block of Hybrid Navigation System Part 3 (section 4) at 250 Hz: gyro stddev
     /// 4.36e-5 rad/s, accel 1.96e-4 m/s^2 per sample, dynamic bias 7.27e-6
     /// rad/s and 4.9e-5 m/s^2 driving, tau 400 s, no turn-on bias. Scale
-    /// factors 0.1 % (a typical calibrated MEMS unit, seed 001).
+    /// factors 0.1 % (a typical calibrated MEMS unit, Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy).
     fn default() -> Self {
         let n = |stddev: f64| NoiseParams { stddev, ..Default::default() };
         let g = NoiseParams { dynamic_bias_stddev: 7.27e-6, dynamic_bias_correlation_time: 400.0, ..n(4.36e-5) };

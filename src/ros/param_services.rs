@@ -259,7 +259,10 @@ mod tests {
         assert_eq!(all.prefixes, vec!["ins.gps".to_string(), "ins".to_string()]);
         let top = list_names(&names, &[], 1);
         assert_eq!(top.names, vec!["a".to_string(), "seed".to_string()]);
-        let ins = list_names(&names, &["ins".to_string()], 1);
+        // Depth counts the dots after the prefix (rclcpp): ".states" is 1.
+        assert!(list_names(&names, &["ins".to_string()], 1).names.is_empty());
+        let ins = list_names(&names, &["ins".to_string()], 2);
         assert_eq!(ins.names, vec!["ins.states".to_string()]);
+        assert_eq!(list_names(&names, &["ins".to_string()], 0).names.len(), 2);
     }
 }

@@ -364,6 +364,17 @@ pub struct EstimatorStats {
 /// change is published at once).
 pub const DIAG_PERIOD_S: f64 = 1.0;
 
+/// The nominal spacing of the IMU samples \[ns\], when they follow a fixed
+/// schedule at `imu_rate_hz` (not when following a truth stream at its own
+/// rate, `truth.resample_to_imu_rate = false`).
+fn nominal_imu_period_ns(c: &SimConfig) -> Option<TimeNs> {
+    if c.truth.source == crate::config::TruthSourceKind::Topic && !c.truth.resample_to_imu_rate {
+        None
+    } else {
+        Some((1e9 / c.imu_rate_hz.max(1e-3)).round() as TimeNs)
+    }
+}
+
 /// The estimator task: feeds every IMU sample and GPS fix of the simulation
 /// to the onboard [`Ins`] and publishes its solution on the scenario-time
 /// grid of `odom_rate_hz` (after the IMU sample that reaches each slot).
@@ -399,6 +410,7 @@ pub async fn estimator_task(
         }
     };
     let mut out = cfg.ins_outputs;
+    let mut imu_period_ns = nominal_imu_period_ns(&cfg);
     let mut settings = cfg.ins.clone();
     let mut frames = cfg.frames.clone();
     let heading_std = ins_cfg.init.heading_std_rad;
@@ -412,6 +424,7 @@ pub async fn estimator_task(
         if cfg_rx.has_changed().unwrap_or(false) {
             let c = cfg_rx.borrow_and_update();
             out = c.ins_outputs;
+            imu_period_ns = nominal_imu_period_ns(&c);
             frames = c.frames.clone();
             if c.ins != settings {
                 settings = c.ins.clone();
@@ -443,7 +456,15 @@ pub async fn estimator_task(
                         continue;
                     }
                     let period_ns = ((1e9 / out.odom_rate_hz.max(1e-3)).round() as TimeNs).max(1);
-                    next_odom_ns = (sample.t_ns / period_ns + 1) * period_ns;
+                    let grid_ns = sample.t_ns / period_ns * period_ns;
+                    next_odom_ns = grid_ns + period_ns;
+                    // The output of a grid point is the first IMU sample at or
+                    // after it, less than one IMU period late. After an IMU gap
+                    // the first sample can be later than that: wait for the
+                    // next grid point, so every output stays on the grid.
+                    if imu_period_ns.is_some_and(|p| sample.t_ns - grid_ns > p) {
+                        continue;
+                    }
                     let stamp = clock.stamp(sample.t_ns);
                     let solution = ins.output();
                     let status = ins.status();

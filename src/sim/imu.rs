@@ -1,4 +1,4 @@
-//! The IMU model: the MEMS deterministic errors of seed 001, eq. 2
+//! The IMU model: the MEMS deterministic errors of Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, eq. 2
 //! (Titterton & Weston 2004, El-Diasty 2008), followed by the Gazebo SDF
 //! noise on each of the six axes ([`GaussianNoise`], one independent process
 //! per axis as in gz-sensors `ImuSensor.cc`):

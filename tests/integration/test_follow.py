@@ -634,6 +634,14 @@ def test_d_gap_reversal_nan_raise_warn_and_never_reach_the_outputs(spare_domains
         in_gap = [stamp_ns(m) for m in c.msgs("/imu/data") if last_before < stamp_ns(m) < first_after]
         assert not in_gap, f"{len(in_gap)} IMU samples stamped inside the truth gap"
         time.sleep(1.5)
+        # The INS outputs stay on the odom_rate_hz (50 Hz) grid across the gap:
+        # the first one after it too (it used to be the first IMU sample
+        # after the gap, wherever that fell).
+        odo = sorted(stamp_ns(m) for m in c.msgs("/ins/odometry"))
+        assert len(odo) >= 50, f"{len(odo)} ins/odometry messages"
+        assert any(b - a > 1_000_000_000 for a, b in zip(odo, odo[1:])), "no gap in ins/odometry"
+        off = [s - odo[0] for s in odo if (s - odo[0]) % 20_000_000]
+        assert not off, f"{len(off)} ins/odometry stamps off the 20 ms grid, e.g. {off[:3]} ns after the first"
 
         # 2. One sample stamped 1 s back (and 100 m off): WARN, counted, unused.
         def reversed_sample(prev):

@@ -186,6 +186,55 @@ def diag(msg):
     return None, {}
 
 
+def diag_message(msg):
+    for s in msg.status:
+        if s.name == DIAG_NAME:
+            return s.message
+    return ""
+
+
+def test_noisy_gps_set_at_run_time_is_still_fused_and_the_opt_in_gate_says_why(ins):
+    """Issue 12: `SIM_GPS_POS_STD 5` (eph 7.07 m) must not become a GPS loss:
+    by default the INS fuses the noisy fixes with their honest covariance
+    (no dead reckoning, /diagnostics never leaves OK, gps_fused keeps
+    counting). With PX4's quality checks switched on
+    (ins.gps.quality_checks) the same fixes are refused, and ins/status and
+    /diagnostics name the value and the limit."""
+    wait_converged(ins)
+    probe, status = ins["probe"], ins["status"]
+    diags = probe.recorders["/diagnostics"]
+    try:
+        probe.set_ok("SIM_GPS_POS_STD", 5.0)
+        t0 = time.monotonic()
+        fused0 = status.latest().gps_fused
+        # Longer than the dead-reckoning timeout (1 s) and than the no-aiding
+        # timeout (5 s) that the old default turned into an ERROR.
+        time.sleep(NOAID_TIMEOUT_S + 1.0)
+        seen = [g.msg for g in status.since(t0 + 0.5)]
+        assert seen, "no ins/status"
+        assert not any(m.dead_reckoning or not m.horizontal_position_valid for m in seen), \
+            [(m.dead_reckoning, m.fix_reject_reason) for m in seen if m.dead_reckoning][:3]
+        # 10 Hz fixes for 6 s: about 60 fused epochs (allow the ones the gate takes).
+        fused = status.latest().gps_fused - fused0
+        assert fused >= 40, f"only {fused} GPS epochs fused in {NOAID_TIMEOUT_S + 1.0} s"
+        levels = [diag(r.msg)[0] for r in diags.since(t0 + 0.5)]
+        assert levels and all(lv == 0 for lv in levels), levels
+
+        # Opt in to EKF2's checks: eph 7.07 m > req_eph_m 3 m is refused, and said so.
+        t1 = time.monotonic()
+        probe.set_ok("ins.gps.quality_checks", True)
+        g = status.wait_for(lambda m: m.dead_reckoning, DR_TIMEOUT_S + 1.5, since=t1)
+        assert g is not None, "with the quality checks on, eph 7 m fixes were still fused"
+        assert "ins.gps.req_eph_m 3.0 m" in g.msg.fix_reject_reason and "eph 7.07 m" in g.msg.fix_reject_reason, g.msg.fix_reject_reason
+        w = diags.wait_for(lambda m: diag(m)[0] == 1, 2.0, since=t1)
+        assert w is not None, "diagnostics did not go WARN"
+        assert "ins.gps.req_eph_m 3.0 m" in diag_message(w.msg), diag_message(w.msg)
+        assert "ins.gps.req_eph_m" in diag(w.msg)[1].get("gps_not_fused_reason", ""), diag(w.msg)[1]
+    finally:
+        probe.set_ok("ins.gps.quality_checks", False)
+        probe.set_ok("SIM_GPS_POS_STD", 0.2)
+
+
 def test_jamming_raises_dead_reckoning_then_invalid_position_and_recovery(ins):
     wait_converged(ins)
     probe, status = ins["probe"], ins["status"]

@@ -108,3 +108,55 @@ def test_set_param_tool_sets_gets_and_reports_rejections(probe, base_domain, res
     r = _set_param_tool("--jam", "on", domain=base_domain)
     assert r.returncode == 0, r.stderr
     assert probe.get("SIM_GPS_JAM") is True
+
+
+def test_use_sim_time_is_refused_at_run_time_and_reads_back_what_is_in_effect(probe):
+    ok, reason = probe.set("use_sim_time", True)
+    assert not ok and "start-up" in reason and "use_sim_time" in reason, reason
+    assert probe.get("use_sim_time") is False
+
+
+def test_noaid_timeout_below_dead_reckoning_timeout_refused_with_reason(probe):
+    ok, reason = probe.set("ins.gps.noaid_timeout_s", 0.5)
+    assert not ok, "noaid_timeout_s 0.5 < dead_reckoning_timeout_s 1.0 accepted"
+    assert "ins.gps.dead_reckoning_timeout_s" in reason and "keeping 5.0" in reason, reason
+    assert probe.get("ins.gps.noaid_timeout_s") == 5.0
+
+
+def test_set_parameters_atomically_checks_the_combination(probe, restore_params):
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParametersAtomically
+    from rosprobe import to_parameter_value
+    restore_params("ins.gps.noaid_timeout_s", "ins.gps.dead_reckoning_timeout_s")
+
+    def atomic(pairs):
+        req = SetParametersAtomically.Request(parameters=[Parameter(name=n, value=to_parameter_value(v)) for n, v in pairs])
+        return probe._call(SetParametersAtomically, "set_parameters_atomically", req).result
+
+    # Lowering both together is consistent as a whole: accepted, both applied.
+    r = atomic([("ins.gps.dead_reckoning_timeout_s", 0.4), ("ins.gps.noaid_timeout_s", 0.8)])
+    assert r.successful, r.reason
+    assert probe.get_params(["ins.gps.dead_reckoning_timeout_s", "ins.gps.noaid_timeout_s"]) == {
+        "ins.gps.dead_reckoning_timeout_s": 0.4, "ins.gps.noaid_timeout_s": 0.8}
+    # One bad value: nothing is applied.
+    r = atomic([("ins.gps.noaid_timeout_s", 3.0), ("SIM_GPS_POS_STD", -1.0)])
+    assert not r.successful and "SIM_GPS_POS_STD" in r.reason, r.reason
+    assert probe.get("ins.gps.noaid_timeout_s") == 0.8
+
+
+def test_describe_parameters_gives_description_unit_range_and_read_only(probe):
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters
+    names = ["SIM_GPS_POS_STD", "SIM_GPS_USED", "use_sim_time", "scenario", "ins.gps.quality_checks"]
+    r = probe._call(DescribeParameters, "describe_parameters", DescribeParameters.Request(names=names))
+    d = {x.name: x for x in r.descriptors}
+    pos = d["SIM_GPS_POS_STD"]
+    assert pos.type == ParameterType.PARAMETER_DOUBLE
+    assert "[m]" in pos.description and "missing" not in pos.description, pos.description
+    assert [(x.from_value, x.to_value) for x in pos.floating_point_range] == [(0.0, 100.0)]
+    assert not pos.read_only
+    sats = d["SIM_GPS_USED"]
+    assert [(x.from_value, x.to_value) for x in sats.integer_range] == [(0, 50)]
+    for n in ("use_sim_time", "scenario"):
+        assert d[n].read_only and "Start-up only" in d[n].description, (n, d[n])
+    assert d["ins.gps.quality_checks"].type == ParameterType.PARAMETER_BOOL
