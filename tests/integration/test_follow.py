@@ -524,7 +524,9 @@ def test_b_with_noiseless_imu(spare_domains):
     # (< 1e-9 m * 3.1e-6 s^-2): so 2 Omega |dv| + FLOAT_MARGIN.
     dv_ramp = ramp_velocity_error(0.02)
     tol = {"da": 2 * 7.2921e-5 * dv_ramp + FLOAT_MARGIN, "dw": FLOAT_MARGIN, "dv": fit_bounds(0.02)["dv"]}
-    args = follow_args("-p", "truth.imu_topic:=/x500_0/imu", "-p", "truth.imu_earth_terms:=true")
+    # Read RELIABLE (truth.reliable): the player writes RELIABLE, KEEP_LAST 100,
+    # as ros_gz_bridge writes RELIABLE; the reliable readers must match it.
+    args = follow_args("-p", "truth.imu_topic:=/x500_0/imu", "-p", "truth.imu_earth_terms:=true", "-p", "truth.reliable:=true")
     with case(spare_domains, args, imu_topic="/x500_0/imu", step_ns=10_000_000, odom_every=2) as c:
         c.player.start()
         ok = wait_truth_diag(c, lambda lvl, msg, v: lvl == 0 and count(v, "imu_received") > 0, 10.0, since=0.0)
