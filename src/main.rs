@@ -16,14 +16,16 @@ use ins_gps_sim::config::args::{build_config, LaunchArgs};
 const NODE_ARGS_HELP: &str = "\
 Node arguments (any position):
   --params-file FILE      ROS 2 parameters file (ins_gps_sim: ros__parameters: {...}); may repeat
-  --preset NAME           IMU preset (x500, consumer, tactical, navigation, adis16495) = -p imu_preset:=NAME
+  --preset NAME           IMU preset (x500, consumer, tactical, navigation, adis16495, ideal) = -p imu_preset:=NAME
   --imu-sdf FILE          IMU noise from an SDF <sensor type=\"imu\"> block  = -p imu_sdf:=FILE
   --scenario NAME         built-in scenario                                 = -p scenario:=NAME
   --seed N                seed of all random streams                        = -p seed:=N
   --ros-args [--params-file FILE] [-p NAME:=VALUE] [-r __node:=NAME] [-r __ns:=/NS]
              [-r FROM:=TO] [--log-level LEVEL] [--]
 Environment: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (or ROS_LOCALHOST_ONLY=1),
-RUST_LOG (tracing filter, default info).";
+RUST_LOG (LEVEL or TARGET=LEVEL, comma-separated, e.g. info,rustdds=debug; default info),
+NO_COLOR (no colour even on a terminal). --log-level takes debug, info, warn, error, fatal, unset.
+A bad value of an option or variable stops with exit status 2.";
 
 #[derive(Parser, Debug)]
 #[command(
@@ -43,6 +45,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the ROS 2 node (also what runs without a subcommand).
+    #[command(after_help = NODE_ARGS_HELP)]
     Node,
     /// Offline experiments (no ROS): see `ins_gps_sim <command> --help`.
     #[command(flatten)]
@@ -66,17 +69,13 @@ fn offline_command(args: &[String]) -> Option<ins_gps_sim::cli::Command> {
     }
 }
 
-fn init_logging(launch: &LaunchArgs) {
-    // ros2-client and RustDDS log through `log`; tracing-subscriber forwards
-    // it. Their info level is chatty (one line per parameter request), and
-    // RustDDS warns about every datagram above 1500 bytes.
-    const DEFAULT: &str = "rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn";
-    let filter = match (std::env::var("RUST_LOG"), launch.log_level()) {
-        (Ok(f), _) => tracing_subscriber::EnvFilter::new(f),
-        (Err(_), Some(level)) => tracing_subscriber::EnvFilter::new(format!("{},{DEFAULT}", level.to_ascii_lowercase())),
-        (Err(_), None) => tracing_subscriber::EnvFilter::new(format!("info,{DEFAULT}")),
-    };
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+/// The log filter from `RUST_LOG` or `--log-level`, refused when malformed
+/// (see `ins_gps_sim::logging`).
+fn init_logging(launch: &LaunchArgs) -> Result<(), String> {
+    let rust_log = std::env::var("RUST_LOG").ok();
+    let directives = ins_gps_sim::logging::filter_directives(rust_log.as_deref(), launch.log_level())?;
+    ins_gps_sim::logging::init(&directives);
+    Ok(())
 }
 
 #[cfg(feature = "ros")]
@@ -88,6 +87,11 @@ fn run_node(launch: &LaunchArgs, cfg: ins_gps_sim::config::SimConfig) -> ExitCod
     };
     match ins_gps_sim::ros::run(cfg, id) {
         Ok(()) => ExitCode::SUCCESS,
+        // A bad ROS_DOMAIN_ID or discovery range is bad input, like a bad option.
+        Err(e @ ins_gps_sim::ros::NodeError::Env(_)) => {
+            eprintln!("ins_gps_sim: {e}");
+            ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("ins_gps_sim: {e}");
             ExitCode::FAILURE
@@ -114,7 +118,10 @@ fn main() -> ExitCode {
         }
     };
     let cli = Cli::parse_from(std::iter::once("ins_gps_sim".to_string()).chain(launch.rest.iter().cloned()));
-    init_logging(&launch);
+    if let Err(e) = init_logging(&launch) {
+        eprintln!("ins_gps_sim: {e}");
+        return ExitCode::from(2);
+    }
     // A malformed params or SDF file stops here, with file, element and reason.
     let cfg = match build_config(&launch) {
         Ok(c) => c,

@@ -26,7 +26,7 @@ pub struct NoiseParams {
     pub precision: f64,
 }
 
-/// Deterministic MEMS errors of one sensor triad (seed 001, eq. 2), applied as
+/// Deterministic MEMS errors of one sensor triad (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy, eq. 2), applied as
 /// `y = (I + diag(scale_factor) + M) x [+ G a]` before the SDF noise.
 /// Values are the actual errors of this unit (dimensionless / rad / (rad/s)/(m/s^2)).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -83,6 +83,9 @@ pub struct GpsConfig {
     pub jam_mode: JamMode,
     /// Satellites reported when not jammed (PX4 SIM_GPS_USED default 10).
     pub num_sats: u8,
+    /// `gps_ideal`: no noise at all (fixes equal the truth, zero std
+    /// reported), whatever the `*_std` values; jamming still applies.
+    pub ideal: bool,
 }
 
 impl Default for GpsConfig {
@@ -95,6 +98,7 @@ impl Default for GpsConfig {
             jam: false,
             jam_mode: JamMode::Denied,
             num_sats: 10,
+            ideal: false,
         }
     }
 }
@@ -224,12 +228,17 @@ pub struct TruthConfig {
     pub resample_to_imu_rate: bool,
     /// Age of the newest truth sample after which the stream is reported
     /// stale, and the length of a consistent backward run of stamps after
-    /// which the stream counts as restarted \[s\].
+    /// which the stream counts as restarted \[s of ROS time: simulated time
+    /// with `use_sim_time`, so at N x real time it lasts timeout_s / N of
+    /// wall time\].
     pub timeout_s: f64,
     /// Full width of the local polynomial fit used to differentiate the truth \[s\].
     pub smoothing_window_s: f64,
     /// Degree of that polynomial (2..=4; 3 by default).
     pub smoothing_degree: u32,
+    /// Read the truth topics RELIABLE (false: BEST_EFFORT, which matches
+    /// any writer). ros_gz_bridge writes RELIABLE, KEEP_LAST 10 by default.
+    pub reliable: bool,
 }
 
 impl Default for TruthConfig {
@@ -250,6 +259,7 @@ impl Default for TruthConfig {
             timeout_s: 0.2,
             smoothing_window_s: 0.08,
             smoothing_degree: 3,
+            reliable: false,
         }
     }
 }
@@ -257,7 +267,7 @@ impl Default for TruthConfig {
 /// The simulator's full configuration.
 ///
 /// `SimConfig::default()` is the node's default: the `drone_flight`
-/// scenario with the x500 IMU noise of seed 000 ([`presets::X500_IMU`]) and
+/// scenario with the x500 IMU noise of Hybrid Navigation System Part 3 ([`presets::X500_IMU`]) and
 /// PX4's GPS noise defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -331,7 +341,13 @@ pub struct InsSettings {
     pub fuse_velocity: bool,
     /// Fuse the GPS height.
     pub fuse_vertical: bool,
-    /// Quality checks (PX4 EKF2_REQ_EPH, _EPV, _SACC, _NSATS); 0 = off.
+    /// Apply PX4 EKF2's GPS quality checks (the `req_*` limits below). Off by
+    /// default: a noise study wants a noisy GPS fused with its honest
+    /// covariance, not refused (issue 12); on, a fix worse than the limits is
+    /// not used, as in EKF2.
+    pub quality_checks: bool,
+    /// Quality checks (PX4 EKF2_REQ_EPH, _EPV, _SACC, _NSATS), applied when
+    /// `quality_checks` is on; 0 = that check off.
     pub req_eph_m: f64,
     pub req_epv_m: f64,
     pub req_sacc_m_s: f64,
@@ -354,7 +370,7 @@ pub struct InsSettings {
 
 impl Default for InsSettings {
     /// The defaults of `ins::InsConfig`; the `custom` IMU values are the x500
-    /// SDF block of seed 000 at 250 Hz (`ins::config::FilterImuSpec::default`):
+    /// SDF block of Hybrid Navigation System Part 3 at 250 Hz (`ins::config::FilterImuSpec::default`):
     /// densities 4.36e-5 / sqrt(250) and 1.96e-4 / sqrt(250), bias sigma
     /// `dynamic_bias_stddev * sqrt(tau / 2)` with tau = 400 s.
     fn default() -> Self {
@@ -369,6 +385,7 @@ impl Default for InsSettings {
             gate_sigma: 5.0,
             fuse_velocity: true,
             fuse_vertical: true,
+            quality_checks: false,
             req_eph_m: 3.0,
             req_epv_m: 5.0,
             req_sacc_m_s: 0.5,
@@ -465,6 +482,32 @@ pub enum ConfigError {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// A parser's reason, short enough for one line: a quoted excerpt of the
+/// input longer than 40 characters (serde quotes a whole garbage file as
+/// "invalid type: string ...") is cut, and the whole is capped at 300.
+pub fn short_reason(reason: &str) -> String {
+    let mut out = String::new();
+    let mut rest = reason;
+    while let Some(a) = rest.find('"') {
+        let Some(len) = rest[a + 1..].find('"') else { break };
+        out.push_str(&rest[..=a]);
+        let quoted = &rest[a + 1..a + 1 + len];
+        if quoted.chars().count() > 40 {
+            out.extend(quoted.chars().take(40));
+            out.push_str("...");
+        } else {
+            out.push_str(quoted);
+        }
+        out.push('"');
+        rest = &rest[a + 2 + len..];
+    }
+    out.push_str(rest);
+    if out.chars().count() > 300 {
+        out = out.chars().take(300).collect::<String>() + "...";
+    }
+    out.replace('\n', " ")
 }
 
 fn loc(line: &Option<usize>, col: &Option<usize>) -> String {

@@ -46,7 +46,7 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, NavSatFix
 
-from conftest import PARAMS
+from conftest import PARAMS, REPO_PARAMS
 from dds_types import DdsListener, DomainParticipant, InsStatus_, VehicleOdometry_
 from rosprobe import NodeProcess, RosProbe, chi2_bounds, radii, stamp_ns
 from test_ins import fraction_beyond, level_int, quat_err_enu
@@ -157,7 +157,7 @@ def origin_args(origin: Origin = ORIGIN) -> list[str]:
 
 
 def follow_args(*extra: str, zero_noise: bool = True) -> list[str]:
-    files = ["--params-file", str(PARAMS / "follow_zero_noise.yaml")] if zero_noise else []
+    files = ["--params-file", str(REPO_PARAMS / "follow_zero_noise.yaml")] if zero_noise else []
     return ["--ros-args", *files, "-p", "truth.source:=topic", "-p", f"truth.timeout_s:={TIMEOUT_S}",
             "-p", "seed:=11", *origin_args(), *extra]
 
@@ -525,7 +525,9 @@ def test_b_with_noiseless_imu(spare_domains):
     # (< 1e-9 m * 3.1e-6 s^-2): so 2 Omega |dv| + FLOAT_MARGIN.
     dv_ramp = ramp_velocity_error(0.02)
     tol = {"da": 2 * 7.2921e-5 * dv_ramp + FLOAT_MARGIN, "dw": FLOAT_MARGIN, "dv": fit_bounds(0.02)["dv"]}
-    args = follow_args("-p", "truth.imu_topic:=/x500_0/imu", "-p", "truth.imu_earth_terms:=true")
+    # Read RELIABLE (truth.reliable): the player writes RELIABLE, KEEP_LAST 100,
+    # as ros_gz_bridge writes RELIABLE; the reliable readers must match it.
+    args = follow_args("-p", "truth.imu_topic:=/x500_0/imu", "-p", "truth.imu_earth_terms:=true", "-p", "truth.reliable:=true")
     with case(spare_domains, args, imu_topic="/x500_0/imu", step_ns=10_000_000, odom_every=2) as c:
         c.player.start()
         ok = wait_truth_diag(c, lambda lvl, msg, v: lvl == 0 and count(v, "imu_received") > 0, 10.0, since=0.0)
@@ -635,6 +637,14 @@ def test_d_gap_reversal_nan_raise_warn_and_never_reach_the_outputs(spare_domains
         in_gap = [stamp_ns(m) for m in c.msgs("/imu/data") if last_before < stamp_ns(m) < first_after]
         assert not in_gap, f"{len(in_gap)} IMU samples stamped inside the truth gap"
         time.sleep(1.5)
+        # The INS outputs stay on the odom_rate_hz (50 Hz) grid across the gap:
+        # the first one after it too (it used to be the first IMU sample
+        # after the gap, wherever that fell).
+        odo = sorted(stamp_ns(m) for m in c.msgs("/ins/odometry"))
+        assert len(odo) >= 50, f"{len(odo)} ins/odometry messages"
+        assert any(b - a > 1_000_000_000 for a, b in zip(odo, odo[1:])), "no gap in ins/odometry"
+        off = [s - odo[0] for s in odo if (s - odo[0]) % 20_000_000]
+        assert not off, f"{len(off)} ins/odometry stamps off the 20 ms grid, e.g. {off[:3]} ns after the first"
 
         # 2. One sample stamped 1 s back (and 100 m off): WARN, counted, unused.
         def reversed_sample(prev):
