@@ -182,9 +182,9 @@ fn startup_only_parameters_say_so_at_run_time() {
         // At start-up they apply.
         params::validate(&cfg, name, &v).unwrap();
     }
-    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, use_sim_time, ins_heading_error_deg + the 15 truth.*
+    // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, use_sim_time, ins_heading_error_deg + the 16 truth.*
     // + the 8 filter-structure ins.* (states, imu_spec, 5 ins.imu.*, cov_predict_period_s).
-    assert_eq!(params::specs().iter().filter(|s| !s.runtime).count(), 7 + 15 + 8);
+    assert_eq!(params::specs().iter().filter(|s| !s.runtime).count(), 7 + 16 + 8);
     // Runtime parameters go through, bad values still explained.
     params::apply_runtime(&mut cfg, "SIM_GPS_POS_STD", &ParamValue::Double(5.0)).unwrap();
     assert_eq!(cfg.gps.pos_std_m, 5.0);
@@ -245,9 +245,9 @@ fn markdown_table_lists_every_parameter_once() {
 fn compact_table_folds_axes() {
     let t = params::markdown_table_compact();
     let rows = t.lines().filter(|l| l.starts_with("| `")).count();
-    // 13 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth
+    // 13 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 16 truth
     // + 3 INS outputs + 20 INS filter.
-    assert_eq!(rows, 13 + 7 + 2 * 9 + 1 + 15 + 3 + 20, "{t}");
+    assert_eq!(rows, 13 + 7 + 2 * 9 + 1 + 16 + 3 + 20, "{t}");
     assert!(t.contains("| `imu.gyro.{x,y,z}.stddev` | double | `4.36e-5` | rad/s | a finite number in [0, 1] rad/s | yes | Gyro: white noise"), "{t}");
     assert!(t.contains("| `imu.accel.misalignment.{xy,xz,yx,yz,zx,zy}` |"), "{t}");
     assert!(t.contains("| `imu.gyro.g_sensitivity.{xx,xy,xz,yx,yy,yz,zx,zy,zz}` |"), "{t}");

@@ -157,6 +157,10 @@ pub enum TruthSourceKind {
     /// Follow a live vehicle: a `nav_msgs/Odometry` topic (and optionally a
     /// noiseless `sensor_msgs/Imu`), see [`crate::sim::follow`].
     Topic,
+    /// Follow PX4 SIH's ground-truth topics (`<truth.px4_topic_prefix>/vehicle_*_groundtruth`,
+    /// px4_msgs over DDS), see [`crate::sim::px4_truth`]: NED/FRD, world-frame
+    /// velocity, the origin from the messages' `ref_lat/ref_lon/ref_alt`.
+    Px4,
 }
 
 /// Axis convention of a followed truth stream (parameter `truth.frame`).
@@ -230,6 +234,9 @@ pub struct TruthConfig {
     pub smoothing_window_s: f64,
     /// Degree of that polynomial (2..=4; 3 by default).
     pub smoothing_degree: u32,
+    /// With `source == Px4`: the namespace of PX4's output topics (`/fmu/out`;
+    /// `/px4_1/fmu/out` for a PX4 instance with a DDS namespace).
+    pub px4_topic_prefix: String,
 }
 
 impl Default for TruthConfig {
@@ -250,6 +257,7 @@ impl Default for TruthConfig {
             timeout_s: 0.2,
             smoothing_window_s: 0.08,
             smoothing_degree: 3,
+            px4_topic_prefix: "/fmu/out".into(),
         }
     }
 }

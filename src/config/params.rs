@@ -1100,7 +1100,7 @@ fn imu_params() -> Vec<Param> {
     v
 }
 
-const TRUTH_SOURCES: &[&str] = &["scenario", "topic"];
+const TRUTH_SOURCES: &[&str] = &["scenario", "topic", "px4"];
 const TRUTH_FRAMES: &[&str] = &["enu_flu", "ned_frd"];
 const VELOCITY_FRAMES: &[&str] = &["body", "world"];
 const VELOCITY_SOURCES: &[&str] = &["position", "twist"];
@@ -1115,13 +1115,28 @@ fn truth_params() -> Vec<Param> {
         Param::string(
             "truth.source",
             Check::OneOf(TRUTH_SOURCES),
-            "Truth: scenario = the built-in scenario; topic = follow a live vehicle from truth.odometry_topic (and truth.imu_topic)",
+            "Truth: scenario = the built-in scenario; topic = follow a live vehicle from truth.odometry_topic (and truth.imu_topic); px4 = follow PX4 SIH's ground truth (truth.px4_topic_prefix/vehicle_*_groundtruth)",
             |c| match c.truth.source {
                 TruthSourceKind::Scenario => "scenario".into(),
                 TruthSourceKind::Topic => "topic".into(),
+                TruthSourceKind::Px4 => "px4".into(),
             },
             |c, v| {
-                c.truth.source = if v == "topic" { TruthSourceKind::Topic } else { TruthSourceKind::Scenario };
+                c.truth.source = match v {
+                    "topic" => TruthSourceKind::Topic,
+                    "px4" => TruthSourceKind::Px4,
+                    _ => TruthSourceKind::Scenario,
+                };
+                Ok(())
+            },
+        ),
+        Param::string(
+            "truth.px4_topic_prefix",
+            Check::AnyString,
+            "With truth.source = px4: namespace of PX4's output topics (/fmu/out; /px4_1/fmu/out for a PX4 with DDS namespace px4_1)",
+            |c| c.truth.px4_topic_prefix.clone(),
+            |c, v| {
+                c.truth.px4_topic_prefix = v.into();
                 Ok(())
             },
         ),
@@ -1248,8 +1263,8 @@ mod tests {
         names.dedup();
         assert_eq!(names.len(), n);
         // 13 general (with use_sim_time and publish_batch_ms) + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment)
-        // + 9 g-sensitivity + 15 truth + 3 INS outputs + 20 INS filter (8 structure, 12 GPS aiding).
-        assert_eq!(n, 13 + 7 + 2 * 30 + 9 + 15 + 3 + 20);
+        // + 9 g-sensitivity + 16 truth + 3 INS outputs + 20 INS filter (8 structure, 12 GPS aiding).
+        assert_eq!(n, 13 + 7 + 2 * 30 + 9 + 16 + 3 + 20);
     }
 
     #[test]

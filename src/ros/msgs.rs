@@ -256,6 +256,119 @@ impl VehicleOdometry {
     pub const VELOCITY_FRAME_BODY_FRD: u8 = 3;
 }
 
+/// `px4_msgs/msg/VehicleLocalPosition` (PX4 v1.15, `msg/px4/VehicleLocalPosition.msg`):
+/// what PX4 SIH publishes as `/fmu/out/vehicle_local_position_groundtruth`.
+/// DDS type `px4_msgs::msg::dds_::VehicleLocalPosition_`; floats are float32
+/// except `ref_lat` / `ref_lon`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleLocalPosition {
+    /// \[us\] (agent clock over DDS)
+    pub timestamp: u64,
+    /// \[us\]
+    pub timestamp_sample: u64,
+    pub xy_valid: bool,
+    pub z_valid: bool,
+    pub v_xy_valid: bool,
+    pub v_z_valid: bool,
+    /// NED position \[m\]
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+    pub delta_xy: [f32; 2],
+    pub xy_reset_counter: u8,
+    pub delta_z: f32,
+    pub z_reset_counter: u8,
+    /// NED velocity \[m/s\]
+    pub vx: f32,
+    pub vy: f32,
+    pub vz: f32,
+    pub z_deriv: f32,
+    pub delta_vxy: [f32; 2],
+    pub vxy_reset_counter: u8,
+    pub delta_vz: f32,
+    pub vz_reset_counter: u8,
+    pub ax: f32,
+    pub ay: f32,
+    pub az: f32,
+    pub heading: f32,
+    pub heading_var: f32,
+    pub unaided_heading: f32,
+    pub delta_heading: f32,
+    pub heading_reset_counter: u8,
+    pub heading_good_for_control: bool,
+    pub tilt_var: f32,
+    pub xy_global: bool,
+    pub z_global: bool,
+    /// \[us\] (PX4 time, not mapped by the bridge)
+    pub ref_timestamp: u64,
+    /// Origin of the local frame \[deg\], \[deg\], \[m AMSL\]
+    pub ref_lat: f64,
+    pub ref_lon: f64,
+    pub ref_alt: f32,
+    pub dist_bottom: f32,
+    pub dist_bottom_valid: bool,
+    pub dist_bottom_sensor_bitfield: u8,
+    pub eph: f32,
+    pub epv: f32,
+    pub evh: f32,
+    pub evv: f32,
+    pub dead_reckoning: bool,
+    pub vxy_max: f32,
+    pub vz_max: f32,
+    pub hagl_min: f32,
+    pub hagl_max: f32,
+}
+ros_message!(VehicleLocalPosition, "px4_msgs", "VehicleLocalPosition");
+
+/// `px4_msgs/msg/VehicleAttitude` (PX4 v1.15): `q` = \[w, x, y, z\], body FRD -> NED.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleAttitude {
+    /// \[us\]
+    pub timestamp: u64,
+    /// \[us\]
+    pub timestamp_sample: u64,
+    pub q: [f32; 4],
+    pub delta_q_reset: [f32; 4],
+    pub quat_reset_counter: u8,
+}
+ros_message!(VehicleAttitude, "px4_msgs", "VehicleAttitude");
+
+/// `px4_msgs/msg/VehicleAngularVelocity` (PX4 v1.15): body FRD rate \[rad/s\].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleAngularVelocity {
+    /// \[us\]
+    pub timestamp: u64,
+    /// \[us\]
+    pub timestamp_sample: u64,
+    pub xyz: [f32; 3],
+    pub xyz_derivative: [f32; 3],
+}
+ros_message!(VehicleAngularVelocity, "px4_msgs", "VehicleAngularVelocity");
+
+/// `px4_msgs/msg/VehicleGlobalPosition` (PX4 v1.15).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct VehicleGlobalPosition {
+    /// \[us\]
+    pub timestamp: u64,
+    /// \[us\]
+    pub timestamp_sample: u64,
+    /// \[deg\]
+    pub lat: f64,
+    pub lon: f64,
+    /// AMSL \[m\]
+    pub alt: f32,
+    pub alt_ellipsoid: f32,
+    pub delta_alt: f32,
+    pub lat_lon_reset_counter: u8,
+    pub alt_reset_counter: u8,
+    pub eph: f32,
+    pub epv: f32,
+    pub terrain_alt: f32,
+    pub terrain_alt_valid: bool,
+    pub dead_reckoning: bool,
+}
+ros_message!(VehicleGlobalPosition, "px4_msgs", "VehicleGlobalPosition");
+
 /// `ins_gps_sim_msgs/msg/InsStatus` (`msg/msg/InsStatus.msg`), DDS type
 /// `ins_gps_sim_msgs::msg::dds_::InsStatus_`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -410,5 +523,108 @@ mod tests {
         assert_eq!(b[16], 1);
         assert_eq!(f32::from_le_bytes(b[32..36].try_into().unwrap()), 1.0);
         assert_eq!(&b[112..], &[7, 0xff]);
+    }
+
+    /// One field of a `.msg` file: type, name, array length (1 for a scalar).
+    fn msg_fields(text: &str) -> Vec<(String, String, usize)> {
+        let mut v = Vec::new();
+        for line in text.lines() {
+            let line = line.split('#').next().unwrap_or("").trim();
+            if line.is_empty() || line.contains('=') {
+                continue; // blank, comment or constant
+            }
+            let mut it = line.split_whitespace();
+            let (ty, name) = (it.next().unwrap(), it.next().unwrap());
+            let (base, n) = match ty.split_once('[') {
+                Some((b, rest)) => (b, rest.trim_end_matches(']').parse().unwrap()),
+                None => (ty, 1),
+            };
+            v.push((base.to_string(), name.to_string(), n));
+        }
+        v
+    }
+
+    /// The CDR body (little endian, aligned to each type's size as CDR
+    /// requires) of a message laid out field by field from its `.msg`, with
+    /// a distinct value in every element, and those values by field name.
+    fn msg_bytes(text: &str) -> (Vec<u8>, Vec<(String, Vec<serde_yaml_ng::Value>)>) {
+        use serde_yaml_ng::Value;
+        let (mut b, mut expect) = (Vec::new(), Vec::new());
+        for (i, (ty, name, n)) in msg_fields(text).into_iter().enumerate() {
+            let mut vals = Vec::new();
+            for j in 0..n {
+                let k = (i * 4 + j + 1) as u64;
+                let size = match ty.as_str() {
+                    "uint64" | "float64" => 8,
+                    "float32" => 4,
+                    "uint8" | "int8" | "bool" => 1,
+                    t => panic!("type {t} not handled"),
+                };
+                while b.len() % size != 0 {
+                    b.push(0);
+                }
+                match ty.as_str() {
+                    "uint64" => {
+                        b.extend_from_slice(&(k << 40 | k).to_le_bytes());
+                        vals.push(Value::from(k << 40 | k));
+                    }
+                    "float64" => {
+                        let x = k as f64 + 0.25 + 1e-9;
+                        b.extend_from_slice(&x.to_le_bytes());
+                        vals.push(Value::from(x));
+                    }
+                    "float32" => {
+                        let x = k as f32 + 0.5;
+                        b.extend_from_slice(&x.to_le_bytes());
+                        vals.push(Value::from(f64::from(x)));
+                    }
+                    "uint8" => {
+                        b.push(k as u8);
+                        vals.push(Value::from(k as u8));
+                    }
+                    "int8" => {
+                        b.push(k as u8);
+                        vals.push(Value::from(k as u8 as i8));
+                    }
+                    _ => {
+                        b.push((k % 2) as u8);
+                        vals.push(Value::from(k % 2 == 1));
+                    }
+                }
+            }
+            expect.push((name, vals));
+        }
+        (b, expect)
+    }
+
+    /// Decode the `.msg` layout into `T`: every field must land in the
+    /// struct field of the same name, in the same order, and the whole body
+    /// must be consumed; `T` must encode back to the same bytes.
+    fn check_against_msg<T: Serialize + for<'de> Deserialize<'de>>(text: &str) {
+        use serde_yaml_ng::Value;
+        let (bytes, expect) = msg_bytes(text);
+        let (m, used) = ros2_client::dds::rustdds::cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes).expect("decodes");
+        assert_eq!(used, bytes.len(), "the struct reads the whole message");
+        assert_eq!(cdr(&m), bytes, "encodes back to the .msg layout");
+        let Value::Mapping(map) = serde_yaml_ng::to_value(&m).unwrap() else { panic!("not a struct") };
+        let names: Vec<String> = map.keys().map(|k| k.as_str().unwrap().to_string()).collect();
+        assert_eq!(names, expect.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(), "field names and order");
+        for (name, vals) in &expect {
+            let got = &map[name.as_str()];
+            let got = match got {
+                Value::Sequence(s) => s.clone(),
+                v => vec![v.clone()],
+            };
+            assert_eq!(&got, vals, "field {name}");
+        }
+    }
+
+    #[test]
+    fn px4_ground_truth_structs_match_the_msg_files() {
+        check_against_msg::<VehicleLocalPosition>(include_str!("../../msg/px4/VehicleLocalPosition.msg"));
+        check_against_msg::<VehicleAttitude>(include_str!("../../msg/px4/VehicleAttitude.msg"));
+        check_against_msg::<VehicleAngularVelocity>(include_str!("../../msg/px4/VehicleAngularVelocity.msg"));
+        check_against_msg::<VehicleGlobalPosition>(include_str!("../../msg/px4/VehicleGlobalPosition.msg"));
+        check_against_msg::<VehicleOdometry>(include_str!("../../msg/VehicleOdometry.msg"));
     }
 }

@@ -13,11 +13,11 @@ use tokio::task::JoinHandle;
 use super::clock::{self, RosClock, SimTimePacing};
 use super::convert::StampClock;
 use super::env::{DiscoveryRange, RosEnv};
-use super::msgs::{Clock, Imu, Odometry, RosMessage};
+use super::msgs::{Clock, Imu, Odometry, RosMessage, VehicleAngularVelocity, VehicleAttitude, VehicleLocalPosition};
 use super::params_bridge::LiveConfig;
 use super::tasks::{self, InsPublishers, Pacer, Publishers, Sinks, EVENT_CHANNEL_CAPACITY};
 use super::truth_in::{self, TruthDiagContext, Wakers};
-use crate::config::{SimConfig, TruthSourceKind};
+use crate::config::{FrameConvention, SimConfig, TruthSourceKind, VelocityFrame};
 use crate::sim::engine::Simulator;
 use crate::sim::follow::{FollowHandle, FollowTruth};
 
@@ -143,13 +143,22 @@ fn make_simulator(cfg: &SimConfig) -> Result<(Simulator, Option<FollowHandle>), 
             let h = f.handle();
             Ok((Simulator::with_truth(cfg.clone(), Box::new(f)).map_err(|e| sim_err(&e))?, Some(h)))
         }
+        TruthSourceKind::Px4 => {
+            // PX4's frames: world NED, body FRD, velocity in the world frame.
+            let mut truth = cfg.truth.clone();
+            truth.frame = FrameConvention::NedFrd;
+            truth.velocity_frame = VelocityFrame::World;
+            let f = FollowTruth::new(&truth).map_err(|e| sim_err(&e))?;
+            let h = f.handle();
+            Ok((Simulator::with_truth(cfg.clone(), Box::new(f)).map_err(|e| sim_err(&e))?, Some(h)))
+        }
     }
 }
 
-async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), NodeError> {
+async fn run_async(mut cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), NodeError> {
     // The simulation first: a bad scenario, noise model or truth setting
     // stops start-up before anything appears on the network.
-    let (sim, follow) = make_simulator(&cfg)?;
+    let (mut sim, mut follow) = make_simulator(&cfg)?;
 
     let (live, sim_cfg_rx) = LiveConfig::new(cfg.clone());
     let context: Context = env.context().map_err(NodeError::Ros)?;
@@ -194,16 +203,61 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
         RosClock::Wall
     };
 
+    // truth.source = px4: PX4's ground-truth readers; the follower is rebuilt
+    // with the origin of PX4's local frame from the first message.
+    let mut px4_truth = None;
+    if cfg.truth.source == TruthSourceKind::Px4 {
+        let topics = truth_in::px4_truth_topics(&cfg.truth.px4_topic_prefix).map(|t| id.topic(&t));
+        let pos = make_subscription::<VehicleLocalPosition>(&mut node, &topics[0])?;
+        let att = make_subscription::<VehicleAttitude>(&mut node, &topics[1])?;
+        let rate = make_subscription::<VehicleAngularVelocity>(&mut node, &topics[2])?;
+        tracing::info!("truth.source = px4: waiting for {} to take the origin of PX4's local frame", topics[0]);
+        let origin = tokio::select! {
+            o = truth_in::px4_first_origin(&pos, &topics[0]) => Some(o),
+            r = shutdown_signal() => {
+                tracing::info!("shutting down before PX4's ground truth arrived: {r}");
+                None
+            }
+        };
+        let Some(origin) = origin else {
+            drop((pos, att, rate));
+            return teardown(node, spin, context, live, readers).await;
+        };
+        tracing::info!(
+            "PX4 local frame origin: {:.7} deg, {:.7} deg, {:.2} m (truth.origin_* set to it)",
+            origin.lat_deg,
+            origin.lon_deg,
+            origin.alt_m
+        );
+        cfg.truth.origin_lat_deg = origin.lat_deg;
+        cfg.truth.origin_lon_deg = origin.lon_deg;
+        cfg.truth.origin_alt_m = origin.alt_m;
+        (sim, follow) = make_simulator(&cfg)?;
+        live.set_startup(cfg.clone());
+        for (n, v) in [("truth.origin_lat_deg", origin.lat_deg), ("truth.origin_lon_deg", origin.lon_deg), ("truth.origin_alt_m", origin.alt_m)] {
+            if let Err(e) = node.set_parameter(n, ParameterValue::Double(v)) {
+                tracing::warn!("cannot show {n} = {v}: {e}");
+            }
+        }
+        px4_truth = Some((pos, att, rate, origin, topics[0].clone()));
+    }
+
     // Follow mode: the truth readers and the truth diagnostics.
     let wakers = Wakers::default();
     let mut truth_topics: Option<(String, String)> = None;
     let mut diag_stop: Option<mpsc::Sender<()>> = None;
     let mut truth_diag: Option<JoinHandle<u64>> = None;
     if let Some(h) = &follow {
-        let odom_topic = id.topic(&cfg.truth.odometry_topic);
-        let sub = make_subscription::<Odometry>(&mut node, &odom_topic)?;
-        readers.push(tokio::spawn(truth_in::odometry_task(sub, h.clone(), wakers.clone())));
-        let imu_topic = if cfg.truth.imu_topic.is_empty() { String::new() } else { id.topic(&cfg.truth.imu_topic) };
+        let odom_topic = if let Some((pos, att, rate, origin, topic)) = px4_truth.take() {
+            readers.push(tokio::spawn(truth_in::px4_truth_task(pos, att, rate, origin, h.clone(), wakers.clone())));
+            topic
+        } else {
+            let odom_topic = id.topic(&cfg.truth.odometry_topic);
+            let sub = make_subscription::<Odometry>(&mut node, &odom_topic)?;
+            readers.push(tokio::spawn(truth_in::odometry_task(sub, h.clone(), wakers.clone())));
+            odom_topic
+        };
+        let imu_topic = if cfg.truth.imu_topic.is_empty() || cfg.truth.source == TruthSourceKind::Px4 { String::new() } else { id.topic(&cfg.truth.imu_topic) };
         if !imu_topic.is_empty() {
             let sub = make_subscription::<Imu>(&mut node, &imu_topic)?;
             readers.push(tokio::spawn(truth_in::imu_task(sub, h.clone(), wakers.clone())));
@@ -228,7 +282,8 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
     };
     let mut extra = String::new();
     if let Some((o, i)) = &truth_topics {
-        extra.push_str(&format!(" truth=topic:{o}"));
+        let kind = if cfg.truth.source == TruthSourceKind::Px4 { "px4" } else { "topic" };
+        extra.push_str(&format!(" truth={kind}:{o}"));
         if !i.is_empty() {
             extra.push_str(&format!(" truth_imu={i}"));
         }

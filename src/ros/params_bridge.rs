@@ -122,6 +122,15 @@ impl LiveConfig {
         self.tx.subscribe()
     }
 
+    /// Replace the configuration during start-up, for values the node learns
+    /// before it starts simulating (`truth.source = px4`: the origin from
+    /// PX4's messages). Start-up-only values included; the receivers see it.
+    pub fn set_startup(&self, cfg: SimConfig) {
+        let mut shared = self.shared.lock().unwrap_or_else(PoisonError::into_inner);
+        *shared = cfg.clone();
+        self.tx.send_replace(cfg);
+    }
+
     fn validate(&self, name: &str, value: &RosValue) -> Result<(), String> {
         let cfg = self.shared.lock().unwrap_or_else(PoisonError::into_inner);
         check(&cfg, name, value).map(|_| ())

@@ -25,12 +25,15 @@ use tokio::sync::{mpsc, watch, Notify};
 
 use super::clock::RosClock;
 use super::convert;
-use super::msgs::{DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Odometry, Time};
+use super::msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, Imu, KeyValue, Odometry, Time, VehicleAngularVelocity, VehicleAttitude, VehicleLocalPosition,
+};
 use super::should_log;
 use super::tasks::{apply_config, EventBatch, Sinks, MAX_BATCH_EVENTS};
 use crate::config::SimConfig;
 use crate::sim::engine::{Poll, Simulator};
 use crate::sim::follow::{Accepted, FollowHandle, FollowStatus, Stream, TruthFault};
+use crate::sim::px4_truth::{Px4AngularVelocity, Px4Attitude, Px4LocalPosition, Px4Origin, Px4TruthJoiner};
 
 /// History depth of the truth readers.
 pub const TRUTH_READER_DEPTH: usize = 100;
@@ -131,6 +134,124 @@ pub async fn imu_task(sub: Subscription<Imu>, handle: FollowHandle, wake: Wakers
                 if should_log(errors) {
                     tracing::warn!("reading the truth IMU failed ({errors} so far): {e:?}");
                 }
+            }
+        }
+    }
+}
+
+/// PX4 ground-truth topic names under `prefix` (`/fmu/out`): local position,
+/// attitude, angular velocity.
+pub fn px4_truth_topics(prefix: &str) -> [String; 3] {
+    let p = prefix.trim_end_matches('/');
+    ["vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth", "vehicle_angular_velocity_groundtruth"].map(|t| format!("{p}/{t}"))
+}
+
+/// A PX4 stamp: `timestamp_sample`, or `timestamp` when that is 0 \[µs\].
+fn px4_stamp(timestamp: u64, timestamp_sample: u64) -> u64 {
+    if timestamp_sample != 0 {
+        timestamp_sample
+    } else {
+        timestamp
+    }
+}
+
+/// `vehicle_local_position_groundtruth` as the joiner's input.
+pub fn px4_local_position(m: &VehicleLocalPosition) -> Px4LocalPosition {
+    let origin = (m.xy_global && m.z_global).then_some(Px4Origin { lat_deg: m.ref_lat, lon_deg: m.ref_lon, alt_m: f64::from(m.ref_alt) });
+    Px4LocalPosition {
+        stamp_us: px4_stamp(m.timestamp, m.timestamp_sample),
+        position: nalgebra::Vector3::new(m.x, m.y, m.z).cast(),
+        velocity: nalgebra::Vector3::new(m.vx, m.vy, m.vz).cast(),
+        origin,
+    }
+}
+
+/// `vehicle_attitude_groundtruth` as the joiner's input.
+pub fn px4_attitude(m: &VehicleAttitude) -> Px4Attitude {
+    Px4Attitude { stamp_us: px4_stamp(m.timestamp, m.timestamp_sample), q: m.q.map(f64::from) }
+}
+
+/// `vehicle_angular_velocity_groundtruth` as the joiner's input.
+pub fn px4_rate(m: &VehicleAngularVelocity) -> Px4AngularVelocity {
+    Px4AngularVelocity { stamp_us: px4_stamp(m.timestamp, m.timestamp_sample), xyz: nalgebra::Vector3::new(m.xyz[0], m.xyz[1], m.xyz[2]).cast() }
+}
+
+/// Wait for the first `vehicle_local_position_groundtruth` with a usable
+/// global reference and return its origin (the node builds the follower
+/// with it). Logs every 5 s while waiting.
+pub async fn px4_first_origin(sub: &Subscription<VehicleLocalPosition>, topic: &str) -> Px4Origin {
+    let mut waited = 0u32;
+    loop {
+        match tokio::time::timeout(std::time::Duration::from_secs(5), sub.async_take()).await {
+            Ok(Ok((m, _))) => {
+                if let Some(o) = px4_local_position(&m).origin.filter(Px4Origin::is_usable) {
+                    return o;
+                }
+            }
+            Ok(Err(e)) => tracing::warn!("reading {topic} failed: {e:?}"),
+            Err(_) => {
+                waited += 5;
+                tracing::info!("truth.source = px4: waiting for {topic} with a global reference ({waited} s so far)");
+            }
+        }
+    }
+}
+
+/// Read PX4's ground-truth topics, join them into odometry samples
+/// ([`Px4TruthJoiner`]) and push those into the follower. A change of the
+/// messages' origin (`ref_lat/ref_lon/ref_alt`) by more than 1 m from the
+/// one the follower uses is logged (the truth stays in the original frame).
+pub async fn px4_truth_task(
+    pos: Subscription<VehicleLocalPosition>,
+    att: Subscription<VehicleAttitude>,
+    rate: Subscription<VehicleAngularVelocity>,
+    origin: Px4Origin,
+    handle: FollowHandle,
+    wake: Wakers,
+) {
+    let mut j = Px4TruthJoiner::new();
+    let (mut faults, mut errors, mut moved) = (0u64, 0u64, 0u64);
+    let (ps, as_, rs) = (pos.async_stream(), att.async_stream(), rate.async_stream());
+    futures::pin_mut!(ps, as_, rs);
+    let mut unpaired_seen = 0u64;
+    loop {
+        let out = tokio::select! {
+            Some(r) = ps.next() => match r {
+                Ok((m, _)) => {
+                    let p = px4_local_position(&m);
+                    if let Some(o) = p.origin {
+                        if o.distance_m(&origin) > 1.0 {
+                            moved += 1;
+                            if should_log(moved) {
+                                tracing::warn!("PX4's local origin moved to {:.7}, {:.7}, {:.2} m (follower uses {:.7}, {:.7}, {:.2} m; restart the node to take it)", o.lat_deg, o.lon_deg, o.alt_m, origin.lat_deg, origin.lon_deg, origin.alt_m);
+                            }
+                        }
+                    }
+                    j.push_position(p)
+                }
+                Err(e) => { errors += 1; if should_log(errors) { tracing::warn!("reading the PX4 truth position failed ({errors} so far): {e:?}"); } Vec::new() }
+            },
+            Some(r) = as_.next() => match r {
+                Ok((m, _)) => j.push_attitude(px4_attitude(&m)),
+                Err(e) => { errors += 1; if should_log(errors) { tracing::warn!("reading the PX4 truth attitude failed ({errors} so far): {e:?}"); } Vec::new() }
+            },
+            Some(r) = rs.next() => {
+                if let Ok((m, _)) = r { j.push_rate(px4_rate(&m)); }
+                Vec::new()
+            },
+            else => return,
+        };
+        for o in out {
+            handle_push(Stream::Odometry, handle.push_odometry(&o), &mut faults, &wake);
+        }
+        let c = j.counters();
+        if c.unpaired + c.bad_stamp + c.out_of_order > unpaired_seen {
+            unpaired_seen = c.unpaired + c.bad_stamp + c.out_of_order;
+            if should_log(unpaired_seen) {
+                tracing::warn!(
+                    "PX4 truth: {} positions without an attitude around them, {} bad stamps, {} out of order ({} joined)",
+                    c.unpaired, c.bad_stamp, c.out_of_order, c.joined
+                );
             }
         }
     }

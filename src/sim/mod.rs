@@ -6,4 +6,5 @@ pub mod gps;
 pub mod imu;
 pub mod jamming;
 pub mod noise;
+pub mod px4_truth;
 pub mod trajectory;
