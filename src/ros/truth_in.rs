@@ -677,6 +677,42 @@ mod tests {
     }
 
     #[test]
+    fn px4_messages_convert_to_the_joiner_inputs() {
+        let m = VehicleLocalPosition {
+            timestamp: 2_000,
+            timestamp_sample: 1_500,
+            x: 1.0,
+            y: -2.0,
+            z: -3.5,
+            vx: 0.5,
+            vy: 0.25,
+            vz: -1.0,
+            xy_global: true,
+            z_global: true,
+            ref_lat: 45.467116,
+            ref_lon: -73.757837,
+            ref_alt: 32.34,
+            ..Default::default()
+        };
+        let p = px4_local_position(&m);
+        assert_eq!(p.stamp_us, 1_500);
+        assert_eq!(p.position, nalgebra::Vector3::new(1.0, -2.0, -3.5));
+        assert_eq!(p.velocity, nalgebra::Vector3::new(0.5, 0.25, -1.0));
+        let o = p.origin.unwrap();
+        assert_eq!((o.lat_deg, o.lon_deg), (45.467116, -73.757837));
+        assert!((o.alt_m - 32.34).abs() < 1e-5);
+        // No global reference: no origin; no timestamp_sample: timestamp.
+        let p = px4_local_position(&VehicleLocalPosition { xy_global: false, timestamp_sample: 0, ..m });
+        assert_eq!((p.origin, p.stamp_us), (None, 2_000));
+        let a = px4_attitude(&VehicleAttitude { timestamp: 9, timestamp_sample: 7, q: [0.5, 0.5, -0.5, 0.5], ..Default::default() });
+        assert_eq!((a.stamp_us, a.q), (7, [0.5, 0.5, -0.5, 0.5]));
+        let r = px4_rate(&VehicleAngularVelocity { timestamp: 9, timestamp_sample: 0, xyz: [0.1, 0.2, 0.3], ..Default::default() });
+        assert_eq!(r.stamp_us, 9);
+        assert!((r.xyz - nalgebra::Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-6);
+        assert_eq!(px4_truth_topics("/px4_1/fmu/out/")[1], "/px4_1/fmu/out/vehicle_attitude_groundtruth");
+    }
+
+    #[test]
     fn truth_rate_is_applied_only_without_resampling() {
         assert_eq!(truth_rate_to_apply(true, Some(50.0), 250.0), None);
         assert_eq!(truth_rate_to_apply(false, None, 250.0), None);
