@@ -246,8 +246,9 @@ fn compact_table_folds_axes() {
     let t = params::markdown_table_compact();
     let rows = t.lines().filter(|l| l.starts_with("| `")).count();
     // 13 general + 8 GPS (with gps_ideal) + 2 sensors x (7 noise fields + scale factor + misalignment)
-    // + g-sensitivity + 16 truth (with truth.reliable) + 3 INS outputs + 21 INS filter (with quality_checks).
-    assert_eq!(rows, 13 + 8 + 2 * 9 + 1 + 16 + 3 + 21, "{t}");
+    // + g-sensitivity + 17 truth (with truth.reliable, truth.px4_topic_prefix) + 3 INS outputs
+    // + 21 INS filter (with quality_checks).
+    assert_eq!(rows, 13 + 8 + 2 * 9 + 1 + 17 + 3 + 21, "{t}");
     assert!(t.contains("| `imu.gyro.{x,y,z}.stddev` | double | `4.36e-5` | rad/s | a finite number in [0, 1] rad/s | yes | Gyro: white noise"), "{t}");
     assert!(t.contains("| `imu.accel.misalignment.{xy,xz,yx,yz,zx,zy}` |"), "{t}");
     assert!(t.contains("| `imu.gyro.g_sensitivity.{xx,xy,xz,yx,yy,yz,zx,zy,zz}` |"), "{t}");

@@ -161,6 +161,10 @@ pub enum TruthSourceKind {
     /// Follow a live vehicle: a `nav_msgs/Odometry` topic (and optionally a
     /// noiseless `sensor_msgs/Imu`), see [`crate::sim::follow`].
     Topic,
+    /// Follow PX4 SIH's ground-truth topics (`<truth.px4_topic_prefix>/vehicle_*_groundtruth`,
+    /// px4_msgs over DDS), see [`crate::sim::px4_truth`]: NED/FRD, world-frame
+    /// velocity, the origin from the messages' `ref_lat/ref_lon/ref_alt`.
+    Px4,
 }
 
 /// Axis convention of a followed truth stream (parameter `truth.frame`).
@@ -239,6 +243,9 @@ pub struct TruthConfig {
     /// Read the truth topics RELIABLE (false: BEST_EFFORT, which matches
     /// any writer). ros_gz_bridge writes RELIABLE, KEEP_LAST 10 by default.
     pub reliable: bool,
+    /// With `source == Px4`: the namespace of PX4's output topics (`/fmu/out`;
+    /// `/px4_1/fmu/out` for a PX4 instance with a DDS namespace).
+    pub px4_topic_prefix: String,
 }
 
 impl Default for TruthConfig {
@@ -260,6 +267,7 @@ impl Default for TruthConfig {
             smoothing_window_s: 0.08,
             smoothing_degree: 3,
             reliable: false,
+            px4_topic_prefix: "/fmu/out".into(),
         }
     }
 }
