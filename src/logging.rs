@@ -21,13 +21,13 @@ pub const DEPENDENCY_DEFAULTS: &str = "rustdds=warn,rustdds::network::udp_sender
 
 const LEVELS: &[&str] = &["trace", "debug", "info", "warn", "error", "off"];
 
-/// The filter for `RUST_LOG` (if set, it wins) or `--log-level`; `Err` says
-/// which value is wrong and what is valid.
+/// The filter for `RUST_LOG` (if set and not empty, it wins) or
+/// `--log-level`; `Err` says which value is wrong and what is valid.
 pub fn filter_directives(rust_log: Option<&str>, log_level: Option<&str>) -> Result<String, String> {
     if let Some(f) = rust_log {
         check_rust_log(f)?;
         // ros2-client's ROS_DISTRO check stays off unless asked for by name.
-        return Ok(if f.contains("ros2_client") { f.to_string() } else { format!("{f},ros2_client::distributions=off") });
+        return Ok(if f.contains("ros2_client::distributions") { f.to_string() } else { format!("{f},ros2_client::distributions=off") });
     }
     let level = match log_level.map(|l| l.trim().to_ascii_lowercase()) {
         None => "info".to_string(),
@@ -83,8 +83,8 @@ mod tests {
         assert!(filter_directives(None, Some("fatal")).unwrap().starts_with("error,"));
         assert!(filter_directives(None, Some("unset")).unwrap().starts_with("info,"));
         assert_eq!(filter_directives(Some("warn,ins_gps_sim=debug"), Some("nonsense")).unwrap(), "warn,ins_gps_sim=debug,ros2_client::distributions=off");
-        assert_eq!(filter_directives(Some("info,ros2_client=info"), None).unwrap(), "info,ros2_client=info");
-        assert!(filter_directives(Some(""), None).is_ok());
+        assert_eq!(filter_directives(Some("info,ros2_client=info"), None).unwrap(), "info,ros2_client=info,ros2_client::distributions=off");
+        assert_eq!(filter_directives(Some("info,ros2_client::distributions=info"), None).unwrap(), "info,ros2_client::distributions=info");
     }
 
     #[test]

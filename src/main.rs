@@ -72,7 +72,8 @@ fn offline_command(args: &[String]) -> Option<ins_gps_sim::cli::Command> {
 /// The log filter from `RUST_LOG` or `--log-level`, refused when malformed
 /// (see `ins_gps_sim::logging`).
 fn init_logging(launch: &LaunchArgs) -> Result<(), String> {
-    let rust_log = std::env::var("RUST_LOG").ok();
+    // An empty RUST_LOG counts as unset.
+    let rust_log = std::env::var("RUST_LOG").ok().filter(|s| !s.trim().is_empty());
     let directives = ins_gps_sim::logging::filter_directives(rust_log.as_deref(), launch.log_level())?;
     ins_gps_sim::logging::init(&directives);
     Ok(())

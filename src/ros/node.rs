@@ -274,6 +274,9 @@ async fn run_async(cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<(), 
                     }
                 };
                 let Some(origin_ns) = first else {
+                    // The writers go before the participant (else RustDDS
+                    // logs "Cannot remove Writer" ERRORs at exit).
+                    drop((pubs, ins_pubs));
                     return teardown(node, spin, context, live, readers).await;
                 };
                 (

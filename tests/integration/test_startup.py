@@ -3,6 +3,7 @@
 Each test starts its own node on a domain of its own, so the shared node is
 not disturbed."""
 import signal
+import time
 
 import pytest
 from sensor_msgs.msg import Imu
@@ -98,3 +99,33 @@ def test_bad_ros_domain_id_is_refused(own_node):
     rc = node.wait_exit(20)
     err = "\n".join(node.stderr)
     assert rc != 0 and "ROS_DOMAIN_ID" in err, err
+
+
+GOOD_STARTS = [
+    ("ROS_DISTRO unset", {"ROS_DISTRO": ""}, []),
+    ("jazzy", {"ROS_DISTRO": "jazzy"}, []),
+    ("kilted", {"ROS_DISTRO": "kilted"}, []),
+    # use_sim_time opens the node's /clock reader (ros2-client's spinner used
+    # to open a second one of another type: RustDDS "Inconsistent topic" ERROR).
+    ("use_sim_time", {"ROS_DISTRO": "kilted"}, ["--ros-args", "-p", "use_sim_time:=true"]),
+]
+
+
+@pytest.mark.parametrize("label,env,args", GOOD_STARTS, ids=[g[0] for g in GOOD_STARTS])
+def test_a_good_start_logs_no_error_no_warning_and_no_colour(own_node, label, env, args):
+    # The node's own default filter (RUST_LOG empty = unset); stderr is a pipe, not a terminal.
+    node, domain = own_node(args, env={"RUST_LOG": "", **env})
+    node.wait_ready()
+    p = RosProbe(domain)
+    try:
+        p.warm_up()
+        assert p.get("scenario") == "drone_flight"
+    finally:
+        p.close()
+    time.sleep(1.0)
+    assert node.stop(signal.SIGINT) == 0, node.log()
+    log = node.log()
+    assert "\x1b[" not in log, "ANSI colour codes in a redirected log"
+    bad = [line for line in log.splitlines() if " WARN " in line or " ERROR " in line]
+    assert not bad, f"{label}: {bad}"
+    assert "INFO" in log, log
