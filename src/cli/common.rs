@@ -190,10 +190,8 @@ impl CommonArgs {
 /// that accepts a file (a probe file is written there and removed), and an
 /// existing `path` must be of the right kind. Creates nothing.
 pub fn check_writable(path: &Path, is_dir: bool) -> Result<(), String> {
-    if path.exists() {
-        if is_dir != path.is_dir() {
-            return Err(if is_dir { "exists and is not a directory".into() } else { "is a directory, not a file".into() });
-        }
+    if path.exists() && is_dir != path.is_dir() {
+        return Err(if is_dir { "exists and is not a directory".into() } else { "is a directory, not a file".into() });
     }
     let mut p: &Path = if is_dir { path } else { path.parent().unwrap_or(Path::new(".")) };
     while !p.as_os_str().is_empty() && !p.exists() {
