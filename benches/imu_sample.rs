@@ -41,6 +41,7 @@ fn full_model() -> ImuModelConfig {
         gyro_errors: errors(1e-3, 1e-3),
         accel_errors: errors(5e-4, 5e-4),
         gyro_g_sensitivity: [1e-5, 2e-6, -3e-6, 4e-6, 1e-5, 5e-6, -6e-6, 7e-6, 1e-5],
+        ..Default::default()
     }
 }
 

@@ -20,7 +20,6 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use ins_gps_sim::cli::common::CommonArgs;
 use ins_gps_sim::cli::kfgins::GpsEpoch;
 use ins_gps_sim::cli::montecarlo::{self, thread_cpu_s, McSetup};
 use ins_gps_sim::cli::replay::{self, ReplayArgs, States};
@@ -110,20 +109,33 @@ fn main() {
     let s = SimulateSetup { cfg: cfg(4), duration_s: duration_s.min(120.0), lever_arm_b: Default::default(), epoch: GpsEpoch::default(), truth_every: 10 };
     simulate::write_dataset(&s, &dir, None).unwrap();
     let args = ReplayArgs {
-        options: dir.join(simulate::OPTIONS_FILE),
-        imu: None,
-        gnss: None,
-        truth: None,
         no_truth: true,
-        states: States::Fifteen,
-        cov_period: 0.0,
-        std: false,
-        every: 1,
-        start: None,
-        end: None,
-        common: CommonArgs { out: Some(dir.join("out")), quiet: true, no_plot: true, ..Default::default() },
+        common: replay::ReplayCommon { out: Some(dir.join("out")), quiet: true, no_plot: true, ..Default::default() },
+        ..ReplayArgs::new(dir.join(simulate::OPTIONS_FILE))
     };
     let r = measure(|| replay::compute(&args).unwrap().counts.imu_used);
     report("replay (parse KF-GINS files, filter, write result)", r);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // 4. Issue 9's replay target: 87,450 samples (200 Hz, 437.25 s), 5 Hz
+    // GNSS, as the KF-GINS comparison data; at most 0.15 s of CPU. The whole
+    // command (parse, filter, result file, truth comparison) with 15 and 21
+    // states (KF-GINS's), each the best of 3 (the machine is shared).
+    let dir = std::env::temp_dir().join(format!("ins_gps_sim_bench_replay437_{}", std::process::id()));
+    let c = SimConfig { seed: 5, imu_rate_hz: 200.0, gps_rate_hz: 5.0, ..SimConfig::default() };
+    let s = SimulateSetup { cfg: c, duration_s: 437.245, lever_arm_b: Default::default(), epoch: GpsEpoch::default(), truth_every: 1 };
+    simulate::write_dataset(&s, &dir, None).unwrap();
+    for states in [States::Fifteen, States::TwentyOne] {
+        let args = ReplayArgs {
+            states,
+            common: replay::ReplayCommon { out: Some(dir.join("out")), quiet: true, no_plot: true, ..Default::default() },
+            ..ReplayArgs::new(dir.join(simulate::OPTIONS_FILE))
+        };
+        let best = (0..3)
+            .map(|_| measure(|| replay::compute(&args).unwrap().counts.imu_used + 1))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        report(&format!("replay 200 Hz x 437 s, {} states, with truth (target <= 0.15 s CPU)", if states == States::Fifteen { 15 } else { 21 }), best);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -30,6 +30,8 @@
 #   xy xz yx yz zx zy, g_sensitivity_deg_per_s_per_g: nine values row-major)
 #   to describe one particular unit.
 name: adis16495
+# Gazebo's model: the in-run bias starts stationary (see consumer.yaml).
+bias_model: gz_exact
 description: Analog Devices ADIS16495 tactical MEMS IMU (seed 001, Table 1)
 sources:
   - "seed 001 (Analysis of MEMS IMU Errors Impact on UAV Positioning Accuracy), Table 1; Analog Devices ADIS16495 datasheet"

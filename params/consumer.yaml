@@ -31,10 +31,18 @@
 #     bias_correlation_time_s
 #     scale_factor_ppm | scale_factor_percent
 #     misalignment_deg
-# A turn-on bias and a bias instability cannot both be given for one sensor:
-# the Gazebo noise model keeps both in one Gauss-Markov state (the constant part
-# would decay with the correlation time).
+#   bias_model: gz_exact | constant_plus_gm   (top level; default gz_exact)
+#     gz_exact: Gazebo's noise model, one Gauss-Markov state per axis; a turn-on
+#       bias and a bias instability cannot both be given for one sensor (the
+#       constant part would decay with the correlation time); an instability
+#       starts in its stationary distribution.
+#     constant_plus_gm: a real sensor's model (and KF-GINS's): the turn-on bias
+#       is a random constant, an instability is a separate in-run Gauss-Markov
+#       bias that starts at zero; both may be given.
 name: consumer
+# Turn-on biases only: both models simulate the same sensor; the filter that
+# follows it (ins.imu_spec sim) keeps its bias estimates from decaying.
+bias_model: constant_plus_gm
 description: Low-cost consumer MEMS IMU (smartphone / toy drone)
 sources:
   - "accelerometer: seed 000 section 3 (accel bias ~2 mg, VRW 0.1 m/s/sqrt(h))"

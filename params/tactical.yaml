@@ -6,6 +6,7 @@
 # *_bias_*: constant turn-on bias (SDF bias_mean), sign drawn per seed as in
 # Gazebo. arw / vrw: white noise. See consumer.yaml for the full key list.
 name: tactical
+bias_model: constant_plus_gm  # turn-on biases are random constants (see consumer.yaml)
 description: Tactical-grade MEMS IMU (HG4930 class)
 sources:
   - "accelerometer: seed 000 section 3 (accel bias ~0.05 mg, VRW 0.02 m/s/sqrt(h))"

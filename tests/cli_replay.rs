@@ -33,9 +33,8 @@ use std::process::Command;
 
 use nalgebra::Vector3;
 
-use ins_gps_sim::cli::common::CommonArgs;
 use ins_gps_sim::cli::kfgins::{self, GnssLine, GpsEpoch, Options, PRECISION};
-use ins_gps_sim::cli::replay::{self, ReplayArgs, States};
+use ins_gps_sim::cli::replay::{self, ReplayArgs, ReplayCommon};
 use ins_gps_sim::cli::simulate::{self, Collect, SimulateSetup};
 use ins_gps_sim::config::{JamMode, JamWindow, SimConfig};
 use ins_gps_sim::ins::{ImuSampleModel, Ins, NavState, StateSet};
@@ -62,20 +61,7 @@ fn setup() -> SimulateSetup {
 }
 
 fn replay_args(options: &Path, out: &Path) -> ReplayArgs {
-    ReplayArgs {
-        options: options.to_path_buf(),
-        imu: None,
-        gnss: None,
-        truth: None,
-        no_truth: false,
-        states: States::Fifteen,
-        cov_period: 0.0,
-        std: false,
-        every: 1,
-        start: None,
-        end: None,
-        common: CommonArgs { out: Some(out.to_path_buf()), quiet: true, ..Default::default() },
-    }
+    ReplayArgs { common: ReplayCommon { out: Some(out.to_path_buf()), quiet: true, ..Default::default() }, ..ReplayArgs::new(options.to_path_buf()) }
 }
 
 /// The filter run in-process on the simulator's samples: point rates (the
@@ -107,7 +93,7 @@ fn in_process(s: &SimulateSetup, opts: &Options) -> Vec<(u64, NavState)> {
                 if fix.status != FixStatus::Fix || fix.t_ns == 0 {
                     continue;
                 }
-                ins.handle_gps(&replay::gnss_fix(&GnssLine { t_s: 0.0, pos: fix.pos, std_ned: fix.pos_std_ned }, fix.t_ns));
+                ins.handle_gps(&replay::gnss_fix(&GnssLine { t_s: 0.0, pos: fix.pos, std_ned: fix.pos_std_ned, vel: None }, fix.t_ns));
                 if let Some(last) = out.last_mut().filter(|l| l.0 == fix.t_ns) {
                     last.1 = ins.output().unwrap().nav;
                 }
@@ -311,4 +297,133 @@ fn the_binary_reports_bad_input_with_exit_code_2() {
     assert!(err.contains("imu.txt:4: IMU file: expected 7 columns, got 8"), "{err}");
     // Nothing panicked.
     assert!(!err.contains("panicked"), "{err}");
+}
+
+/// Removes its directory when dropped (the test leaves nothing behind).
+struct TmpDir(PathBuf);
+impl Drop for TmpDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The GNSS file of `dir` rewritten in the 13-column format with the truth
+/// velocity at each fix time (std 0.06 / 0.06 / 0.158 m/s).
+fn gnss_with_velocity(dir: &Path) -> PathBuf {
+    let gnss = kfgins::read_gnss(&dir.join(simulate::GNSS_FILE)).unwrap();
+    let mut truth = replay::TruthTrack::new(kfgins::read_nav(&dir.join(simulate::TRUTH_FILE)).unwrap().into_iter().map(|(_, l)| l).collect());
+    let mut text = String::new();
+    for (_, g) in &gnss {
+        let v = truth.at(g.t_s).expect("truth at every fix").v_ned;
+        text.push_str(&format!(
+            "{:.9} {:.12} {:.12} {:.8} {:.9} {:.9} {:.9} {} {} {} 0.06 0.06 0.158\n",
+            g.t_s,
+            g.pos.lat_rad.to_degrees(),
+            g.pos.lon_rad.to_degrees(),
+            g.pos.h_m,
+            v.x,
+            v.y,
+            v.z,
+            g.std_ned.x,
+            g.std_ned.y,
+            g.std_ned.z
+        ));
+    }
+    let p = dir.join("gnss13.txt");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// GIVEN 40 s of the drone flight in the KF-GINS formats (GPS 10 Hz from
+/// sow 345600.5)
+/// WHEN replay runs with the issue-9 flags
+/// THEN each flag does what it says, and what cannot be honoured is an error.
+#[test]
+fn replay_flags_outage_gate_reset_velocity_and_initial_errors() {
+    let mut s = setup();
+    s.duration_s = 40.0;
+    s.cfg.jam_windows.clear();
+    let dir = TmpDir(tmp_dir("flags"));
+    let d = &dir.0;
+    simulate::write_dataset(&s, d, None).unwrap();
+    let opts = d.join(simulate::OPTIONS_FILE);
+    let out = d.join("out");
+    let base = || replay_args(&opts, &out);
+
+    // --gnss-outage: the 100 fixes of 10 s (t = 10 .. 20 s) are left out; the
+    // outage is longer than outage_reset_timeout_s (7 s): one reset.
+    let outage = (345_610.45, 345_620.45);
+    let r = replay::compute(&ReplayArgs { gnss_outage: vec![outage], ..base() }).unwrap();
+    assert_eq!(r.counts.gnss_in_outages, 100);
+    assert_eq!(r.counts.gnss_fed, r.gnss_lines as u64 - 100 - 1, "all others fed (the first, at the start time, is not)");
+    assert_eq!(r.counts.resets, 1);
+    // --no-reset: the same outage ends without a reset; the gate off too.
+    let r = replay::compute(&ReplayArgs { gnss_outage: vec![outage], no_reset: true, ..base() }).unwrap();
+    assert_eq!(r.counts.resets, 0);
+    let r_off = replay::compute(&ReplayArgs { gnss_outage: vec![outage], no_reset: true, gate_sigma: f64::INFINITY, ..base() }).unwrap();
+    assert_eq!((r_off.counts.resets, r_off.counts.gnss_fused), (0, r_off.counts.gnss_fed), "no gate: every fix fused");
+    assert_eq!(replay::parse_gate("off"), Ok(f64::INFINITY));
+    assert_eq!(replay::parse_gate("3"), Ok(3.0));
+    assert!(replay::parse_gate("0.1").is_err() && replay::parse_gate("x").is_err());
+    assert_eq!(replay::parse_outage("10:20.5"), Ok((10.0, 20.5)));
+    assert!(replay::parse_outage("20:10").is_err() && replay::parse_outage("10").is_err() && replay::parse_outage("a:b").is_err());
+
+    // --fuse-gnss-velocity needs a 13-column file: an error naming the file.
+    let e = replay::compute(&ReplayArgs { fuse_gnss_velocity: true, ..base() }).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("gnss.txt:1: --fuse-gnss-velocity needs the 13-column GNSS format"), "{e}");
+    // With velocities the velocity error is smaller than without them (same data).
+    let g13 = gnss_with_velocity(d);
+    let pos_only = replay::compute(&ReplayArgs { gnss: Some(g13.clone()), ..base() }).unwrap();
+    let with_vel = replay::compute(&ReplayArgs { gnss: Some(g13), fuse_gnss_velocity: true, ..base() }).unwrap();
+    let vel_rmse = |r: &replay::ReplayReport| (3..6).map(|i| r.stats.as_ref().unwrap().rmse(i).powi(2)).sum::<f64>().sqrt();
+    println!("velocity RMSE: position only {:.4} m/s, with GNSS velocity {:.4} m/s", vel_rmse(&pos_only), vel_rmse(&with_vel));
+    assert!(vel_rmse(&with_vel) < vel_rmse(&pos_only));
+
+    // Initial IMU errors: from the options file or from the flags, the same run.
+    let text = std::fs::read_to_string(&opts).unwrap();
+    let with_bias = text.replace("initgyrbias: [ 0.0, 0.0, 0.0 ]", "initgyrbias: [ 36.0, -72.0, 108.0 ]");
+    assert_ne!(with_bias, text);
+    let opts_b = d.join("options_bias.yaml");
+    std::fs::write(&opts_b, &with_bias).unwrap();
+    let nav = |a: ReplayArgs| {
+        replay::compute(&a).unwrap();
+        std::fs::read_to_string(out.join(replay::NAV_FILE)).unwrap()
+    };
+    let from_file = nav(replay_args(&opts_b, &out));
+    let from_flag = nav(ReplayArgs { init_gyro_bias: Some([36.0, -72.0, 108.0]), ..base() });
+    let none = nav(base());
+    assert_eq!(from_file, from_flag);
+    assert_ne!(from_file, none, "the initial bias changes the solution");
+    let o = Options::load(&opts_b).unwrap().options;
+    assert!((o.init_imu_errors.gyro_bias.y - (-72.0f64).to_radians() / 3600.0).abs() < 1e-18);
+
+    // A scale-factor std cannot be honoured by 15 states: an error naming it; 21 states take it.
+    let e = replay::compute(&ReplayArgs { init_gyro_scale_std: Some([100.0; 3]), ..base() }).unwrap_err();
+    assert!(e.to_string().contains("--init-gyro-scale-std") && e.to_string().contains("--states 21"), "{e}");
+    assert_eq!(e.exit_code(), 2);
+    replay::compute(&ReplayArgs { init_gyro_scale_std: Some([100.0; 3]), states: replay::States::TwentyOne, ..base() }).unwrap();
+    let with_sgstd = text.replace("initsgstd: [ 0.0, 0.0, 0.0 ]", "initsgstd: [ 300.0, 300.0, 300.0 ]");
+    assert_ne!(with_sgstd, text);
+    std::fs::write(&opts_b, &with_sgstd).unwrap();
+    let e = replay::compute(&replay_args(&opts_b, &out)).unwrap_err();
+    assert!(e.to_string().contains("initsgstd"), "{e}");
+
+    // A missing options file is bad input (exit 2), named.
+    let e = replay::compute(&replay_args(&d.join("nope.yaml"), &out)).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("nope.yaml"), "{e}");
+}
+
+#[test]
+fn replay_does_not_offer_options_that_do_nothing() {
+    let o = Command::new(env!("CARGO_BIN_EXE_ins_gps_offline")).args(["replay", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{help}");
+    for absent in ["--params-file", "--seed", "--param"] {
+        assert!(!help.contains(absent), "replay --help offers {absent}:\n{help}");
+    }
+    for present in ["--gnss-outage", "--gate-sigma", "--no-reset", "--fuse-gnss-velocity", "--init-gyro-bias", "--init-accel-scale-std", "--imu-preset"] {
+        assert!(help.contains(present), "replay --help lacks {present}:\n{help}");
+    }
 }

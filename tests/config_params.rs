@@ -150,7 +150,8 @@ fn good_values_apply_and_integers_are_accepted_for_doubles() {
 fn each_imu_parameter_reaches_its_own_field() {
     // Set every imu.* parameter to a distinct in-range value, read all back.
     let mut cfg = SimConfig::default();
-    let names: Vec<String> = params::params().iter().filter(|p| p.name.starts_with("imu.")).map(|p| p.name.clone()).collect();
+    // (imu.bias_model, the one string among them, has its own test below.)
+    let names: Vec<String> = params::params().iter().filter(|p| p.name.starts_with("imu.") && p.name != "imu.bias_model").map(|p| p.name.clone()).collect();
     for (i, n) in names.iter().enumerate() {
         params::apply(&mut cfg, n, &ParamValue::Double(1e-6 * (i + 1) as f64)).unwrap();
     }
@@ -158,6 +159,29 @@ fn each_imu_parameter_reaches_its_own_field() {
         assert_eq!(params::get(&cfg, n), Some(ParamValue::Double(1e-6 * (i + 1) as f64)), "{n}");
     }
     assert_eq!(names.len(), 69);
+}
+
+#[test]
+fn bias_model_parameters_parse_and_reject() {
+    // GIVEN the defaults: Gazebo's model in the simulator, the filter follows it
+    let mut cfg = SimConfig::default();
+    assert_eq!(params::get(&cfg, "imu.bias_model"), Some(ParamValue::String("gz_exact".into())));
+    assert_eq!(params::get(&cfg, "ins.imu.bias_model"), Some(ParamValue::String("sim".into())));
+    // WHEN the simulator switches to constant + Gauss-Markov THEN the filter follows
+    params::apply(&mut cfg, "imu.bias_model", &ParamValue::String("constant_plus_gm".into())).unwrap();
+    assert_eq!(cfg.imu.bias_model, ins_gps_sim::config::BiasModel::ConstantPlusGm);
+    let f = ins_gps_sim::ins::InsConfig::try_for_sim(&cfg).unwrap();
+    assert_eq!(f.imu.bias_model, ins_gps_sim::config::BiasModel::ConstantPlusGm);
+    // AND an explicit filter model wins
+    params::apply(&mut cfg, "ins.imu.bias_model", &ParamValue::String("gz_exact".into())).unwrap();
+    assert_eq!(ins_gps_sim::ins::InsConfig::try_for_sim(&cfg).unwrap().imu.bias_model, ins_gps_sim::config::BiasModel::GzExact);
+    // AND an unknown model is refused, naming the parameter, keeping the old value
+    let before = cfg.clone();
+    let e = params::apply(&mut cfg, "imu.bias_model", &ParamValue::String("decaying".into())).unwrap_err();
+    assert!(e.contains("imu.bias_model") && e.contains("gz_exact") && e.contains("constant_plus_gm"), "{e}");
+    let e = params::apply(&mut cfg, "ins.imu.bias_model", &ParamValue::String("none".into())).unwrap_err();
+    assert!(e.contains("ins.imu.bias_model") && e.contains("sim"), "{e}");
+    assert_eq!(cfg, before);
 }
 
 #[test]
@@ -183,8 +207,8 @@ fn startup_only_parameters_say_so_at_run_time() {
         params::validate(&cfg, name, &v).unwrap();
     }
     // scenario, seed, imu_preset, imu_sdf, imu_sdf_sensor, use_sim_time, ins_heading_error_deg + the 15 truth.*
-    // + the 8 filter-structure ins.* (states, imu_spec, 5 ins.imu.*, cov_predict_period_s).
-    assert_eq!(params::specs().iter().filter(|s| !s.runtime).count(), 7 + 15 + 8);
+    // + imu.bias_model + the 9 filter-structure ins.* (states, imu_spec, 6 ins.imu.*, cov_predict_period_s).
+    assert_eq!(params::specs().iter().filter(|s| !s.runtime).count(), 7 + 15 + 1 + 9);
     // Runtime parameters go through, bad values still explained.
     params::apply_runtime(&mut cfg, "SIM_GPS_POS_STD", &ParamValue::Double(5.0)).unwrap();
     assert_eq!(cfg.gps.pos_std_m, 5.0);
@@ -245,9 +269,9 @@ fn markdown_table_lists_every_parameter_once() {
 fn compact_table_folds_axes() {
     let t = params::markdown_table_compact();
     let rows = t.lines().filter(|l| l.starts_with("| `")).count();
-    // 13 general + 7 GPS + 2 sensors x (7 noise fields + scale factor + misalignment) + g-sensitivity + 15 truth
-    // + 3 INS outputs + 20 INS filter.
-    assert_eq!(rows, 13 + 7 + 2 * 9 + 1 + 15 + 3 + 20, "{t}");
+    // 13 general + 7 GPS + imu.bias_model + 2 sensors x (7 noise fields + scale factor + misalignment)
+    // + g-sensitivity + 15 truth + 3 INS outputs + 21 INS filter.
+    assert_eq!(rows, 13 + 7 + 1 + 2 * 9 + 1 + 15 + 3 + 21, "{t}");
     assert!(t.contains("| `imu.gyro.{x,y,z}.stddev` | double | `4.36e-5` | rad/s | a finite number in [0, 1] rad/s | yes | Gyro: white noise"), "{t}");
     assert!(t.contains("| `imu.accel.misalignment.{xy,xz,yx,yz,zx,zy}` |"), "{t}");
     assert!(t.contains("| `imu.gyro.g_sensitivity.{xx,xy,xz,yx,yy,yz,zx,zy,zz}` |"), "{t}");

@@ -113,7 +113,7 @@ fn run(grade: &Grade, seed: u64) -> Outcome {
             if sample.t_ns == 0 {
                 let nav = NavState { t_ns: 0, pos: truth.pos, v_ned: truth.v_ned, q_nb: truth.q_nb };
                 let tiny = Vector3::repeat(1e-6);
-                ins.initialise(&InitState { nav, pos_std_ned: tiny, vel_std_ned: tiny, att_std_ned: tiny }).expect("valid init");
+                ins.initialise(&InitState { nav, pos_std_ned: tiny, vel_std_ned: tiny, att_std_ned: tiny, imu_errors: Default::default() }).expect("valid init");
             }
             last = Some(truth);
         }

@@ -85,7 +85,7 @@ fn full_model_matches_eq_2() {
     let ae = TriadErrors { scale_factor: [-4e-4, 5e-4, 6e-4], misalignment: [3e-4, 2e-4, -1e-4, 4e-4, -5e-4, 6e-4] };
     let gs = [1e-5, 2e-5, 3e-5, -1e-5, -2e-5, -3e-5, 4e-5, 5e-5, 6e-5];
     let bias = NoiseParams { bias_mean: 0.01, ..Default::default() };
-    let cfg = ImuModelConfig { gyro: [bias; 3], accel: [bias; 3], gyro_errors: ge, accel_errors: ae, gyro_g_sensitivity: gs };
+    let cfg = ImuModelConfig { gyro: [bias; 3], accel: [bias; 3], gyro_errors: ge, accel_errors: ae, gyro_g_sensitivity: gs, ..Default::default() };
     let mut imu = ImuModel::new(&cfg, 4).unwrap();
     let s = imu.measure(0, &w, &f).unwrap();
     let tg = ins_gps_sim::sim::imu::triad_matrix(&ge);

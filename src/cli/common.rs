@@ -51,6 +51,12 @@ impl CliError {
         CliError::Io { path: path.display().to_string(), source }
     }
 
+    /// An input file that cannot be read (missing, unreadable): bad input,
+    /// exit code 2, naming the file.
+    pub fn read(path: &Path, source: std::io::Error) -> Self {
+        CliError::InputFile { file: path.display().to_string(), reason: format!("cannot read: {source}") }
+    }
+
     /// Process exit code: 2 for bad input or usage, 130 for Ctrl-C, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {

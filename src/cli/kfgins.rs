@@ -11,7 +11,7 @@
 //! | file  | columns | content |
 //! |-------|---------|---------|
 //! | IMU   | 7 (or `imudatalen`; only the first 7 used) | `t dtheta_x dtheta_y dtheta_z dvel_x dvel_y dvel_z`: GPS seconds of week; angle \[rad\] and velocity \[m/s\] increments over the interval ending at `t`, body FRD |
-//! | GNSS  | 7 or 13 | `t lat lon h std_n std_e std_d` (deg, deg, m, m); 13 columns: `t lat lon h vn ve vd std_n std_e std_d std_vn std_ve std_vd` (the velocity is ignored, as KF-GINS does) |
+//! | GNSS  | 7 or 13 | `t lat lon h std_n std_e std_d` (deg, deg, m, m); 13 columns: `t lat lon h vn ve vd std_n std_e std_d std_vn std_ve std_vd` (the velocity is ignored, as KF-GINS does, unless `replay --fuse-gnss-velocity`) |
 //! | nav (truth, result) | 11 | `week sow lat lon h vn ve vd roll pitch yaw` (deg, m, m/s, deg; Z-Y-X Euler angles of body FRD in NED) |
 //! | std (result) | 16 or 22 | `sow`, std of position N E D \[m\], velocity N E D \[m/s\], attitude error about N E D \[deg\], gyro bias \[deg/h\], accel bias \[mGal\], (21 states:) gyro and accel scale factor \[ppm\] |
 //!
@@ -53,9 +53,11 @@
 //! Unknown keys are reported as warnings. Conversions to SI happen once, in
 //! [`Options::from_file_values`]; [`Options::to_yaml`] is the inverse.
 //!
-//! Not supported: non-zero `initgyrbias`/`initaccbias`/`initgyrscale`/
-//! `initaccscale` (the filter starts its IMU-error estimates at zero; a
-//! non-zero value is reported as a warning).
+//! `initgyrbias` \[deg/h\], `initaccbias` \[mGal\], `initgyrscale`,
+//! `initaccscale` \[ppm\] are the filter's initial IMU-error estimates (as in
+//! KF-GINS), with the stds `initbgstd` ... The IMU model is KF-GINS's:
+//! constant + Gauss-Markov ([`crate::config::BiasModel::ConstantPlusGm`]: no
+//! estimate decays; `corrtime` shapes the in-run part's process noise).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -68,7 +70,8 @@ use serde::Deserialize;
 use super::common::CliError;
 use crate::config::units;
 use crate::earth::Geodetic;
-use crate::ins::FilterImuSpec;
+use crate::config::BiasModel;
+use crate::ins::{FilterImuSpec, ImuErrors};
 
 /// Seconds in a GPS week.
 pub const SECONDS_PER_WEEK: f64 = 604_800.0;
@@ -152,6 +155,8 @@ pub struct GnssLine {
     pub pos: Geodetic,
     /// 1-sigma N, E, D [m].
     pub std_ned: Vector3<f64>,
+    /// Antenna velocity N, E, D [m/s] and its 1-sigma [m/s] (13-column files).
+    pub vel: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// One nav line (truth or result).
@@ -256,7 +261,7 @@ impl LineWriter {
 /// increasing. Returns (line number, values) per data line.
 pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, week_sow: bool) -> Result<Vec<(usize, Vec<f64>)>, CliError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::read(path, e))?;
     let mut out = Vec::with_capacity(text.len() / 100 + 1);
     let mut prev: Option<(f64, usize)> = None;
     let want = columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ");
@@ -319,7 +324,16 @@ pub fn read_gnss(path: &Path) -> Result<Vec<(usize, GnssLine)>, CliError> {
         if std_ned.iter().any(|x| *x <= 0.0) {
             return Err(CliError::Input { file, line: l, reason: format!("GNSS file: standard deviations must be > 0, got {} {} {}", std_ned.x, std_ned.y, std_ned.z) });
         }
-        out.push((l, GnssLine { t_s: v[0], pos: Geodetic::from_deg(v[1], v[2], v[3]), std_ned }));
+        let vel = if v.len() == 13 {
+            let sv = Vector3::new(v[10], v[11], v[12]);
+            if sv.iter().any(|x| *x <= 0.0) {
+                return Err(CliError::Input { file, line: l, reason: format!("GNSS file: velocity standard deviations must be > 0, got {} {} {}", sv.x, sv.y, sv.z) });
+            }
+            Some((Vector3::new(v[4], v[5], v[6]), sv))
+        } else {
+            None
+        };
+        out.push((l, GnssLine { t_s: v[0], pos: Geodetic::from_deg(v[1], v[2], v[3]), std_ned, vel }));
     }
     Ok(out)
 }
@@ -436,6 +450,11 @@ pub struct Options {
     pub init_att_std: Vector3<f64>,
     /// The filter's IMU model (densities, Gauss-Markov biases and scale factors).
     pub imu: FilterImuSpec,
+    /// Initial IMU-error estimates (`initgyrbias` ..., SI).
+    pub init_imu_errors: ImuErrors,
+    /// The scale-factor std keys the file gives explicitly with a non-zero
+    /// value (`initsgstd`, `initsastd`): a 15-state filter cannot honour them.
+    pub scale_std_keys: Vec<&'static str>,
     /// Antenna position in the body frame, FRD [m].
     pub lever_arm_b: Vector3<f64>,
 }
@@ -461,7 +480,7 @@ impl Options {
     /// options file's directory when the file exists there, else from the
     /// working directory (as KF-GINS does).
     pub fn load(path: &Path) -> Result<LoadedOptions, CliError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| CliError::read(path, e))?;
         let mut lo = Self::parse(&text, &path.display().to_string())?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let o = &mut lo.options;
@@ -540,11 +559,23 @@ impl Options {
         }
         let vel = v3("initvel", &raw.initvel, true, [0.0; 3])?;
         let att = v3("initatt", &raw.initatt, true, [0.0; 3])?;
-        for (key, v) in [("initgyrbias", &raw.initgyrbias), ("initaccbias", &raw.initaccbias), ("initgyrscale", &raw.initgyrscale), ("initaccscale", &raw.initaccscale)] {
-            let a = v3(key, v, false, [0.0; 3])?;
-            if a.iter().any(|x| *x != 0.0) {
-                warnings.push(format!("{file}: {key} = {a:?} is not supported: the filter starts its IMU-error estimates at zero"));
+        let ib = v3("initgyrbias", &raw.initgyrbias, false, [0.0; 3])?;
+        let ia = v3("initaccbias", &raw.initaccbias, false, [0.0; 3])?;
+        let is_g = v3("initgyrscale", &raw.initgyrscale, false, [0.0; 3])?;
+        let is_a = v3("initaccscale", &raw.initaccscale, false, [0.0; 3])?;
+        for (key, s) in [("initgyrscale", is_g), ("initaccscale", is_a)] {
+            if s.iter().any(|x| x.abs() >= 5e5) {
+                return Err(err(key, format!("{s:?} ppm: must be within +-500000 ppm (+-50 %)")));
             }
+        }
+        let init_imu_errors = ImuErrors {
+            gyro_bias: Vector3::from(ib.map(units::deg_per_h_to_rad_per_s)),
+            accel_bias: Vector3::from(ia.map(mgal_to_m_per_s2)),
+            gyro_scale: Vector3::from(is_g.map(units::ppm_to_fraction)),
+            accel_scale: Vector3::from(is_a.map(units::ppm_to_fraction)),
+        };
+        if init_imu_errors.gyro_bias.iter().any(|x| x.abs() > 1.0) || init_imu_errors.accel_bias.iter().any(|x| x.abs() > 10.0) {
+            return Err(err(if init_imu_errors.gyro_bias.iter().any(|x| x.abs() > 1.0) { "initgyrbias" } else { "initaccbias" }, "beyond 1 rad/s (206265 deg/h) or 10 m/s^2 (1e6 mGal)".into()));
         }
         let pstd = nonneg("initposstd", v3("initposstd", &raw.initposstd, true, [0.0; 3])?)?;
         let vstd = nonneg("initvelstd", v3("initvelstd", &raw.initvelstd, true, [0.0; 3])?)?;
@@ -581,7 +612,17 @@ impl Options {
         let map = |a: [f64; 3], f: fn(f64) -> f64| a.map(f);
         // A correlation time of 0 is a random constant: no Gauss-Markov sigma.
         let gm = |a: [f64; 3], f: fn(f64) -> f64, tau: f64| if tau > 0.0 { a.map(f) } else { [0.0; 3] };
+        let scale_std_keys: Vec<&'static str> = [("initsgstd", &raw.initsgstd), ("initsastd", &raw.initsastd)]
+            .into_iter()
+            .filter(|(_, v)| match v {
+                Some(Num3::One(x)) => *x != 0.0,
+                Some(Num3::Many(xs)) => xs.iter().any(|x| *x != 0.0),
+                None => false,
+            })
+            .map(|(k, _)| k)
+            .collect();
         let imu = FilterImuSpec {
+            bias_model: BiasModel::ConstantPlusGm,
             gyro_noise_density: map(arw, units::deg_per_sqrt_h_to_rad_per_s_per_sqrt_hz),
             accel_noise_density: map(vrw, units::m_per_s_per_sqrt_h_to_m_per_s2_per_sqrt_hz),
             gyro_bias_init_std: map(bgstd0, units::deg_per_h_to_rad_per_s),
@@ -621,6 +662,8 @@ impl Options {
             init_vel_std_ned: Vector3::from(vstd),
             init_att_std: Vector3::from(astd.map(f64::to_radians)),
             imu,
+            init_imu_errors,
+            scale_std_keys,
             lever_arm_b: Vector3::from(lever),
         };
         Ok(LoadedOptions { options, warnings })
@@ -660,10 +703,11 @@ impl Options {
         let _ = writeln!(o, "initpos: [ {}, {}, {} ]   # latitude, longitude [deg], height [m]", n(self.init_pos.lat_rad.to_degrees()), n(self.init_pos.lon_rad.to_degrees()), n(self.init_pos.h_m));
         let _ = writeln!(o, "initvel: {}   # north, east, down [m/s]", v(self.init_v_ned.into()));
         let _ = writeln!(o, "initatt: {}   # roll, pitch, yaw (Z-Y-X) [deg]", v(self.init_rpy.map(f64::to_degrees).into()));
-        let _ = writeln!(o, "initgyrbias: [ 0, 0, 0 ]   # [deg/h]");
-        let _ = writeln!(o, "initaccbias: [ 0, 0, 0 ]   # [mGal]");
-        let _ = writeln!(o, "initgyrscale: [ 0, 0, 0 ]  # [ppm]");
-        let _ = writeln!(o, "initaccscale: [ 0, 0, 0 ]  # [ppm]");
+        let e = &self.init_imu_errors;
+        let _ = writeln!(o, "initgyrbias: {}   # [deg/h]", conv(e.gyro_bias.into(), units::rad_per_s_to_deg_per_h));
+        let _ = writeln!(o, "initaccbias: {}   # [mGal]", conv(e.accel_bias.into(), m_per_s2_to_mgal));
+        let _ = writeln!(o, "initgyrscale: {}  # [ppm]", conv(e.gyro_scale.into(), |x| x * 1e6));
+        let _ = writeln!(o, "initaccscale: {}  # [ppm]", conv(e.accel_scale.into(), |x| x * 1e6));
         let _ = writeln!(o, "initposstd: {}   # north, east, down [m]", v(self.init_pos_std_ned.into()));
         let _ = writeln!(o, "initvelstd: {}   # [m/s]", v(self.init_vel_std_ned.into()));
         let _ = writeln!(o, "initattstd: {}   # roll, pitch, yaw [deg]", v(self.init_att_std.map(f64::to_degrees).into()));
@@ -714,6 +758,8 @@ mod tests {
             init_vel_std_ned: Vector3::new(0.02, 0.02, 0.02),
             init_att_std: Vector3::new(1e-3, 1e-3, 5e-3),
             imu,
+            init_imu_errors: ImuErrors { gyro_bias: Vector3::new(1e-4, -2e-4, 3e-4), accel_bias: Vector3::new(0.01, 0.0, -0.02), gyro_scale: Vector3::new(1e-3, 0.0, 0.0), accel_scale: Vector3::new(0.0, -5e-4, 0.0) },
+            scale_std_keys: vec!["initsgstd", "initsastd"],
             lever_arm_b: Vector3::new(0.1, -0.2, -0.3),
         }
     }
@@ -751,6 +797,17 @@ mod tests {
             }
         }
         assert_eq!(b.lever_arm_b, o.lever_arm_b);
+        for (x, y) in [
+            (b.init_imu_errors.gyro_bias, o.init_imu_errors.gyro_bias),
+            (b.init_imu_errors.accel_bias, o.init_imu_errors.accel_bias),
+            (b.init_imu_errors.gyro_scale, o.init_imu_errors.gyro_scale),
+            (b.init_imu_errors.accel_scale, o.init_imu_errors.accel_scale),
+        ] {
+            for k in 0..3 {
+                assert!(close(x[k], y[k]), "{x:?} vs {y:?}");
+            }
+        }
+        assert_eq!(b.imu.bias_model, BiasModel::ConstantPlusGm, "KF-GINS options mean constant + Gauss-Markov");
     }
 
     #[test]

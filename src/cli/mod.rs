@@ -39,6 +39,8 @@ use clap::Subcommand;
 pub use common::{CliError, CommonArgs};
 
 /// The offline subcommands.
+// `replay`'s options are the largest variant; the value is parsed once per run.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug, Clone)]
 pub enum Command {
     /// Allan deviation of a simulated static IMU record or a CSV of real

@@ -4,13 +4,23 @@
 //!
 //! ```text
 //! ins_gps_sim replay options.yaml [--truth truth.nav] [--states 21] [--std] [--out DIR]
+//!     [--gnss-outage START:END]... [--gate-sigma N|off] [--no-reset] [--fuse-gnss-velocity]
+//!     [--init-gyro-bias X,Y,Z] [--init-accel-bias ..] [--init-gyro-scale ..] [--init-accel-scale ..]
+//!     [--init-gyro-bias-std ..] [--init-accel-bias-std ..] [--init-gyro-scale-std ..] [--init-accel-scale-std ..]
 //! ```
 //!
 //! ## Processing (as KF-GINS does it)
 //!
 //! - The filter starts at the first IMU line at or after `starttime`, from
 //!   the options' initial state and stds ([`crate::ins::Ins::initialise`]);
-//!   the IMU-error estimates start at zero with the options' stds.
+//!   the IMU-error estimates start at `initgyrbias`, `initaccbias`,
+//!   `initgyrscale`, `initaccscale` (or the `--init-*` flags, same units)
+//!   with the stds `initbgstd` ... (or `--init-*-std`). The bias model is
+//!   KF-GINS's, constant + Gauss-Markov (no estimate decays by itself; the
+//!   correlation time shapes the in-run part's process noise). The 15-state
+//!   filter holds the scale factors at their initial values; a scale-factor
+//!   std (`initsgstd`, `initsastd`, `--init-*-scale-std`) then is an error
+//!   that asks for `--states 21` rather than being ignored.
 //! - Each IMU line's increments cover the interval since the previous line:
 //!   the filter receives the mean rates `dtheta / dt`, `dvel / dt` with
 //!   [`ImuSampleModel::IntervalMean`], so its increment is the file's.
@@ -18,11 +28,14 @@
 //!   carry one nominal period's increment (KF-GINS uses the nominal period
 //!   for gaps of 0.1 s and more), held over the gap by the filter.
 //! - GNSS lines after the start are fused (position only, with the lever arm
-//!   and the file's stds) right after the IMU line at or after their time;
+//!   and the file's stds; with `--fuse-gnss-velocity` also the velocity of a
+//!   13-column file) right after the IMU line at or after their time;
 //!   the filter extrapolates the prediction to the fix time. The quality
 //!   checks of the node (EKF2_REQ_*) are off, as the file has no accuracy
-//!   flags beyond the stds; the 5-sigma innovation gate and the reset policy
-//!   stay on.
+//!   flags beyond the stds; the innovation gate (`--gate-sigma`, default 5,
+//!   `off`) and the reset policy (`--no-reset` switches it off) stay on.
+//!   GNSS lines inside a `--gnss-outage START:END` (seconds of week, both
+//!   ends included) are left out.
 //! - The solution is written after every IMU line (or every `--every`-th):
 //!   `navresult.nav` (11 columns; the week is `gnssweek` of the options, 0
 //!   if absent as KF-GINS writes), and with `--std` `navstd.txt`
@@ -115,10 +128,160 @@ pub struct ReplayArgs {
     /// End time [s of week] (instead of the options' endtime).
     #[arg(long, value_name = "S")]
     pub end: Option<f64>,
-    /// `--imu-preset` / `--imu-sdf` replace the options' IMU noise by that
-    /// IMU's (as the filter models it); `--out`, `--quiet`, `--no-plot` as usual.
+    /// GNSS outage: GNSS lines with START <= t <= END (seconds of week, the
+    /// data's time) are not used; may repeat.
+    #[arg(long = "gnss-outage", value_name = "START:END", value_parser = parse_outage)]
+    pub gnss_outage: Vec<(f64, f64)>,
+    /// Innovation gate [sigma] in [0.5, 100], or `off` (every fix fused).
+    #[arg(long = "gate-sigma", value_name = "N|off", value_parser = parse_gate, default_value = "5")]
+    pub gate_sigma: f64,
+    /// Never reset position and velocity to a fix (the reset policy of the
+    /// node is off; gate-rejected fixes stay rejected).
+    #[arg(long = "no-reset")]
+    pub no_reset: bool,
+    /// Fuse the GNSS velocity too (13-column GNSS file; KF-GINS ignores it).
+    #[arg(long = "fuse-gnss-velocity")]
+    pub fuse_gnss_velocity: bool,
+    /// Initial gyro bias estimate x,y,z [deg/h] (instead of the options' initgyrbias).
+    #[arg(long = "init-gyro-bias", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_gyro_bias: Option<[f64; 3]>,
+    /// Initial accelerometer bias estimate [mGal] (instead of initaccbias).
+    #[arg(long = "init-accel-bias", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_accel_bias: Option<[f64; 3]>,
+    /// Initial gyro scale-factor estimate [ppm] (instead of initgyrscale).
+    #[arg(long = "init-gyro-scale", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_gyro_scale: Option<[f64; 3]>,
+    /// Initial accelerometer scale-factor estimate [ppm] (instead of initaccscale).
+    #[arg(long = "init-accel-scale", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_accel_scale: Option<[f64; 3]>,
+    /// Initial gyro bias std [deg/h] (instead of initbgstd).
+    #[arg(long = "init-gyro-bias-std", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_gyro_bias_std: Option<[f64; 3]>,
+    /// Initial accelerometer bias std [mGal] (instead of initbastd).
+    #[arg(long = "init-accel-bias-std", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_accel_bias_std: Option<[f64; 3]>,
+    /// Initial gyro scale-factor std [ppm] (instead of initsgstd; needs --states 21).
+    #[arg(long = "init-gyro-scale-std", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_gyro_scale_std: Option<[f64; 3]>,
+    /// Initial accelerometer scale-factor std [ppm] (instead of initsastd; needs --states 21).
+    #[arg(long = "init-accel-scale-std", value_name = "X,Y,Z", value_parser = parse_triple)]
+    pub init_accel_scale_std: Option<[f64; 3]>,
     #[command(flatten)]
-    pub common: CommonArgs,
+    pub common: ReplayCommon,
+}
+
+impl ReplayArgs {
+    /// The defaults of the command line for `options` (for tests and benches).
+    pub fn new(options: PathBuf) -> Self {
+        Self {
+            options,
+            imu: None,
+            gnss: None,
+            truth: None,
+            no_truth: false,
+            states: States::Fifteen,
+            cov_period: 0.0,
+            std: false,
+            every: 1,
+            start: None,
+            end: None,
+            gnss_outage: Vec::new(),
+            gate_sigma: 5.0,
+            no_reset: false,
+            fuse_gnss_velocity: false,
+            init_gyro_bias: None,
+            init_accel_bias: None,
+            init_gyro_scale: None,
+            init_accel_scale: None,
+            init_gyro_bias_std: None,
+            init_accel_bias_std: None,
+            init_gyro_scale_std: None,
+            init_accel_scale_std: None,
+            common: ReplayCommon::default(),
+        }
+    }
+}
+
+/// The IMU-source and output options of `replay` (a subset of the other
+/// commands' [`CommonArgs`]: no params files, `-p` or seed, which would
+/// change nothing here).
+#[derive(Args, Debug, Clone, Default)]
+pub struct ReplayCommon {
+    /// Replace the options' IMU noise by this IMU's as the filter models it:
+    /// a built-in preset (x500, consumer, tactical, navigation, adis16495) or
+    /// the path of a preset YAML file.
+    #[arg(long = "imu-preset", visible_alias = "preset", value_name = "NAME")]
+    pub imu_preset: Option<String>,
+    /// Replace the options' IMU noise by this SDF <sensor type="imu"> block's.
+    #[arg(long = "imu-sdf", value_name = "FILE")]
+    pub imu_sdf: Option<PathBuf>,
+    /// Output directory (default ./ins_gps_sim_out/replay).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No progress line on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Write CSV files but no PNG.
+    #[arg(long = "no-plot")]
+    pub no_plot: bool,
+}
+
+impl ReplayCommon {
+    fn as_common(&self) -> CommonArgs {
+        CommonArgs { imu_preset: self.imu_preset.clone(), imu_sdf: self.imu_sdf.clone(), out: self.out.clone(), quiet: self.quiet, no_plot: self.no_plot, ..Default::default() }
+    }
+    pub fn out_dir(&self, command: &str) -> Result<PathBuf, CliError> {
+        self.as_common().out_dir(command)
+    }
+}
+
+/// `START:END` in seconds, START <= END, both finite.
+pub fn parse_outage(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(':').ok_or_else(|| format!("'{s}': expected START:END in seconds"))?;
+    let p = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("'{s}': '{x}' is not a finite number of seconds"));
+    let (a, b) = (p(a)?, p(b)?);
+    if b < a {
+        return Err(format!("'{s}': END must be >= START"));
+    }
+    Ok((a, b))
+}
+
+/// A gate in [0.5, 100] sigma, or `off` (infinite).
+pub fn parse_gate(s: &str) -> Result<f64, String> {
+    if s.trim().eq_ignore_ascii_case("off") {
+        return Ok(f64::INFINITY);
+    }
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && (0.5..=100.0).contains(&x) => Ok(x),
+        _ => Err(format!("'{s}': expected a number of sigma in [0.5, 100] or 'off'")),
+    }
+}
+
+/// Three comma-separated finite numbers (or one, for all three axes).
+pub fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if v.iter().all(|x| x.is_finite()) && v.len() == 3 => Ok([v[0], v[1], v[2]]),
+        Ok(v) if v.len() == 1 && v[0].is_finite() => Ok([v[0]; 3]),
+        _ => Err(format!("'{s}': expected X,Y,Z (three finite numbers) or one number for all axes")),
+    }
+}
+
+/// The replay's filter settings beyond the options file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayFilter {
+    pub states: StateSet,
+    pub cov_period_s: f64,
+    pub gate_sigma: f64,
+    pub resets: bool,
+    pub fuse_velocity: bool,
+}
+
+impl ReplayFilter {
+    /// KF-GINS-like defaults: 5-sigma gate, resets on, position only.
+    pub fn new(states: StateSet, cov_period_s: f64) -> Self {
+        Self { states, cov_period_s, gate_sigma: 5.0, resets: true, fuse_velocity: false }
+    }
 }
 
 /// The filter configuration of a replay: the options' IMU model, lever arm,
@@ -126,16 +289,24 @@ pub struct ReplayArgs {
 /// 0.1 mm), no quality checks (the files carry none), fusion from the first
 /// fix (no healthy period), mean-rate samples.
 pub fn ins_config(opts: &Options, states: StateSet, cov_period_s: f64) -> InsConfig {
+    ins_config_with(opts, &ReplayFilter::new(states, cov_period_s))
+}
+
+/// [`ins_config`] with the gate, reset policy and velocity fusion of `f`.
+pub fn ins_config_with(opts: &Options, f: &ReplayFilter) -> InsConfig {
     InsConfig {
-        states,
+        states: f.states,
         imu_spec_from_sim: false,
         imu: opts.imu,
         imu_sample_model: ImuSampleModel::IntervalMean,
-        cov_predict_period_s: cov_period_s,
+        cov_predict_period_s: f.cov_period_s,
         gps: GpsAidingConfig {
             lever_arm_b: opts.lever_arm_b.into(),
-            fuse_velocity: false,
+            fuse_velocity: f.fuse_velocity,
+            gate_sigma: f.gate_sigma,
+            resets: f.resets,
             pos_noise_floor_m: 1e-4,
+            vel_noise_floor_m_s: 1e-4,
             req_eph_m: 0.0,
             req_epv_m: 0.0,
             req_sacc_m_s: 0.0,
@@ -155,12 +326,18 @@ pub fn init_state(opts: &Options, t_ns: u64) -> InitState {
         pos_std_ned: opts.init_pos_std_ned,
         vel_std_ned: opts.init_vel_std_ned,
         att_std_ned: opts.init_att_std,
+        imu_errors: opts.init_imu_errors,
     }
 }
 
-/// The GNSS fix of a GNSS line at filter time `t_ns`.
+/// The GNSS fix of a GNSS line at filter time `t_ns` (with the line's
+/// velocity, if it has one; the filter fuses it only with `fuse_velocity`).
 pub fn gnss_fix(l: &GnssLine, t_ns: u64) -> GpsFix {
-    GpsFix { t_ns, status: FixStatus::Fix, pos: l.pos, pos_std_ned: l.std_ned, v_ned: None, vel_std_ned: Vector3::zeros(), num_sats: 0, jam: JamState::Ok }
+    let (v_ned, vel_std_ned) = match l.vel {
+        Some((v, s)) => (Some(v), s),
+        None => (None, Vector3::zeros()),
+    };
+    GpsFix { t_ns, status: FixStatus::Fix, pos: l.pos, pos_std_ned: l.std_ned, v_ned, vel_std_ned, num_sats: 0, jam: JamState::Ok }
 }
 
 /// The nav line of a solution (yaw in [0, 360) deg).
@@ -179,6 +356,8 @@ pub struct ReplayCounts {
     /// Intervals longer than 1.5 nominal periods.
     pub imu_gaps: u64,
     pub gnss_fed: u64,
+    /// GNSS lines left out by `--gnss-outage`.
+    pub gnss_in_outages: u64,
     /// GNSS epochs with the position fused.
     pub gnss_fused: u64,
     pub resets: u64,
@@ -432,6 +611,49 @@ pub struct ReplayReport {
 pub const NAV_FILE: &str = "navresult.nav";
 pub const STD_FILE: &str = "navstd.txt";
 
+/// The initial IMU-error flags over the options file's values (file units:
+/// deg/h, mGal, ppm).
+fn apply_init_flags(args: &ReplayArgs, opts: &mut Options) -> Result<(), CliError> {
+    use crate::config::units::{deg_per_h_to_rad_per_s, ppm_to_fraction};
+    let v = |a: [f64; 3], f: fn(f64) -> f64| Vector3::from(a.map(f));
+    let e = &mut opts.init_imu_errors;
+    if let Some(a) = args.init_gyro_bias {
+        e.gyro_bias = v(a, deg_per_h_to_rad_per_s);
+    }
+    if let Some(a) = args.init_accel_bias {
+        e.accel_bias = v(a, kfgins::mgal_to_m_per_s2);
+    }
+    if let Some(a) = args.init_gyro_scale {
+        e.gyro_scale = v(a, ppm_to_fraction);
+    }
+    if let Some(a) = args.init_accel_scale {
+        e.accel_scale = v(a, ppm_to_fraction);
+    }
+    if e.gyro_scale.iter().chain(e.accel_scale.iter()).any(|s| s.abs() >= 0.5) {
+        return Err(CliError::Usage("--init-gyro-scale / --init-accel-scale: must be within +-500000 ppm".into()));
+    }
+    let s = &mut opts.imu;
+    for (flag, val, slot, f) in [
+        ("--init-gyro-bias-std", args.init_gyro_bias_std, &mut s.gyro_bias_init_std, deg_per_h_to_rad_per_s as fn(f64) -> f64),
+        ("--init-accel-bias-std", args.init_accel_bias_std, &mut s.accel_bias_init_std, kfgins::mgal_to_m_per_s2),
+        ("--init-gyro-scale-std", args.init_gyro_scale_std, &mut s.gyro_scale_init_std, ppm_to_fraction),
+        ("--init-accel-scale-std", args.init_accel_scale_std, &mut s.accel_scale_init_std, ppm_to_fraction),
+    ] {
+        if let Some(a) = val {
+            if a.iter().any(|x| *x < 0.0) {
+                return Err(CliError::Usage(format!("{flag}: stds must be >= 0, got {a:?}")));
+            }
+            *slot = a.map(f);
+        }
+    }
+    let mut errs = Vec::new();
+    opts.imu.validate(&mut errs);
+    if !errs.is_empty() {
+        return Err(CliError::Usage(format!("--init-*-std: {}", errs.join("; "))));
+    }
+    Ok(())
+}
+
 /// Load, run, write; no printing besides progress and warnings.
 pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
     check_range("--cov-period", args.cov_period, 0.0, 0.1)?;
@@ -448,16 +670,43 @@ pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
         opts.end_s = Some(e);
     }
     if args.common.imu_preset.is_some() || args.common.imu_sdf.is_some() {
-        let cfg = args.common.config(&[], &[("imu_rate_hz", crate::config::params::ParamValue::Double(opts.imu_rate_hz))])?;
-        opts.imu = FilterImuSpec::from_sim(&cfg.imu, opts.imu_rate_hz);
+        let cfg = args.common.as_common().config(&[], &[("imu_rate_hz", crate::config::params::ParamValue::Double(opts.imu_rate_hz))])?;
+        // The noise figures of that IMU, read as the options file's are (constant + Gauss-Markov).
+        opts.imu = FilterImuSpec { bias_model: opts.imu.bias_model, ..FilterImuSpec::from_sim(&cfg.imu, opts.imu_rate_hz) };
         warnings.push(format!("IMU noise from {} instead of the options file", args.common.imu_preset.clone().unwrap_or_else(|| "the SDF file".into())));
+    }
+    apply_init_flags(args, &mut opts)?;
+    let states = args.states.set();
+    if states == StateSet::Fifteen {
+        // A 15-state filter holds the scale factors fixed at their initial
+        // values: an uncertainty for them cannot be honoured.
+        let mut keys: Vec<String> = opts.scale_std_keys.iter().map(|k| format!("{}: {k}", args.options.display())).collect();
+        for (flag, v) in [("--init-gyro-scale-std", &args.init_gyro_scale_std), ("--init-accel-scale-std", &args.init_accel_scale_std)] {
+            if v.is_some_and(|a| a.iter().any(|x| *x != 0.0)) {
+                keys.push(flag.into());
+            }
+        }
+        if !keys.is_empty() {
+            return Err(CliError::Usage(format!(
+                "{}: a scale-factor std needs the 21-state filter (--states 21); the 15-state filter keeps the scale factors at their initial values",
+                keys.join(", ")
+            )));
+        }
     }
     let opt_file = args.options.display().to_string();
     let imu_path = args.imu.clone().or(opts.imu_path.clone()).ok_or_else(|| CliError::InputFile { file: opt_file.clone(), reason: "imupath: missing (or give --imu)".into() })?;
     let gnss_path = args.gnss.clone().or(opts.gnss_path.clone()).ok_or_else(|| CliError::InputFile { file: opt_file.clone(), reason: "gnsspath: missing (or give --gnss)".into() })?;
     let truth_path = if args.no_truth { None } else { args.truth.clone().or(opts.truth_path.clone()) };
     let imu = kfgins::read_imu(&imu_path, opts.imu_columns)?;
-    let gnss = kfgins::read_gnss(&gnss_path)?;
+    let mut gnss = kfgins::read_gnss(&gnss_path)?;
+    if args.fuse_gnss_velocity {
+        if let Some((line, _)) = gnss.iter().find(|(_, g)| g.vel.is_none()) {
+            return Err(CliError::Input { file: gnss_path.display().to_string(), line: *line, reason: "--fuse-gnss-velocity needs the 13-column GNSS format (with velocity and its std)".into() });
+        }
+    }
+    let gnss_lines = gnss.len();
+    gnss.retain(|(_, g)| !args.gnss_outage.iter().any(|(a, b)| *a <= g.t_s && g.t_s <= *b));
+    let gnss_in_outages = (gnss_lines - gnss.len()) as u64;
     let truth = match &truth_path {
         Some(p) => Some(TruthTrack::new(kfgins::read_nav(p)?.into_iter().map(|(_, l)| l).collect())),
         None => None,
@@ -467,8 +716,8 @@ pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
     let std_path = dir.join(STD_FILE);
     let mut nav_w = LineWriter::create(&nav_path)?;
     let mut std_w = if args.std { Some(LineWriter::create(&std_path)?) } else { None };
-    let states = args.states.set();
-    let cfg = ins_config(&opts, states, args.cov_period);
+    let filter = ReplayFilter { states, cov_period_s: args.cov_period, gate_sigma: args.gate_sigma, resets: !args.no_reset, fuse_velocity: args.fuse_gnss_velocity };
+    let cfg = ins_config_with(&opts, &filter);
     let mut truth = truth;
     let mut stats = ErrorStats::default();
     let mut unmatched = 0u64;
@@ -479,7 +728,7 @@ pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
     let mut k = 0u64;
     let progress = Progress::new("replay", "IMU lines", imu.len().saturating_sub(i0) as u64, !args.common.quiet);
     let week = opts.week;
-    let counts = replay(&opts, cfg, &imu, &imu_path.display().to_string(), &gnss, args.every, Some(&progress), |t, ins| {
+    let mut counts = replay(&opts, cfg, &imu, &imu_path.display().to_string(), &gnss, args.every, Some(&progress), |t, ins| {
         let Some(out) = ins.output() else { return Ok(()) };
         let line = solution_line(week, t, &out.nav);
         nav_w.nav(&line)?;
@@ -514,6 +763,7 @@ pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
         Ok(())
     })?;
     progress.finish();
+    counts.gnss_in_outages = gnss_in_outages;
     let mut files = vec![nav_path];
     nav_w.finish()?;
     if let Some(w) = std_w {
@@ -525,7 +775,7 @@ pub fn compute(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
         states,
         counts,
         imu_lines: imu.len(),
-        gnss_lines: gnss.len(),
+        gnss_lines,
         truth_file: truth_path,
         stats: truth.is_some().then_some(stats),
         unmatched,
@@ -619,7 +869,7 @@ pub fn run(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
     }
     let c = &rep.counts;
     super::common::say(&format!(
-        "replay {}: {}-state filter, IMU lines {} (used {}, rejected {}, gaps {}, before the start {}), t = {} .. {} s; GNSS lines {} (fed {}, position fused {}), resets {}",
+        "replay {}: {}-state filter, IMU lines {} (used {}, rejected {}, gaps {}, before the start {}), t = {} .. {} s; GNSS lines {} (in outages {}, fed {}, position fused {}), resets {}",
         rep.options_file.display(),
         rep.states.len(),
         rep.imu_lines,
@@ -630,6 +880,7 @@ pub fn run(args: &ReplayArgs) -> Result<ReplayReport, CliError> {
         c.t_start,
         c.t_end,
         rep.gnss_lines,
+        c.gnss_in_outages,
         c.gnss_fed,
         c.gnss_fused,
         c.resets

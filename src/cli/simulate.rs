@@ -237,7 +237,7 @@ pub fn generate(setup: &SimulateSetup, sink: &mut dyn Sink, progress: Option<&Pr
                 if fix.jam != crate::types::JamState::Ok {
                     g.gnss_degraded += 1;
                 }
-                sink.gnss(&GnssLine { t_s: setup.epoch.sow(ns_to_s(fix.t_ns)), pos: fix.pos, std_ned: fix.pos_std_ned })?;
+                sink.gnss(&GnssLine { t_s: setup.epoch.sow(ns_to_s(fix.t_ns)), pos: fix.pos, std_ned: fix.pos_std_ned, vel: None })?;
                 g.gnss_lines += 1;
             }
             Err(_) => g.dropped += 1,
@@ -255,6 +255,13 @@ pub fn generate(setup: &SimulateSetup, sink: &mut dyn Sink, progress: Option<&Pr
 /// filter models it, the lever arm.
 pub fn options_for(setup: &SimulateSetup, first_truth: &TruthState, imu: &Path, gnss: &Path, truth: &Path) -> Options {
     let (r, p, y) = crate::frames::euler_from_q(&first_truth.q_nb);
+    // What a reader of the file gets: KF-GINS's options are constant +
+    // Gauss-Markov whatever the simulated sensor's model. The scale-factor
+    // stds are the unit's actual errors (0 when it has none, so that a
+    // 15-state replay, which cannot estimate them, accepts the file).
+    let mut spec = FilterImuSpec { bias_model: crate::config::BiasModel::ConstantPlusGm, ..FilterImuSpec::from_sim(&setup.cfg.imu, setup.cfg.imu_rate_hz) };
+    spec.gyro_scale_init_std = setup.cfg.imu.gyro_errors.scale_factor.map(f64::abs);
+    spec.accel_scale_init_std = setup.cfg.imu.accel_errors.scale_factor.map(f64::abs);
     Options {
         imu_path: Some(imu.to_path_buf()),
         gnss_path: Some(gnss.to_path_buf()),
@@ -270,7 +277,9 @@ pub fn options_for(setup: &SimulateSetup, first_truth: &TruthState, imu: &Path, 
         init_pos_std_ned: Vector3::from(INIT_POS_STD_M),
         init_vel_std_ned: Vector3::from(INIT_VEL_STD_M_S),
         init_att_std: Vector3::from(INIT_ATT_STD_DEG.map(f64::to_radians)),
-        imu: FilterImuSpec::from_sim(&setup.cfg.imu, setup.cfg.imu_rate_hz),
+        imu: spec,
+        init_imu_errors: Default::default(),
+        scale_std_keys: Vec::new(),
         lever_arm_b: setup.lever_arm_b,
     }
 }

@@ -39,10 +39,50 @@ pub struct TriadErrors {
     pub misalignment: [f64; 6],
 }
 
+/// How a sensor's bias evolves, in the simulator (`imu.bias_model`) and in
+/// the filter's assumed IMU (`ins.imu.bias_model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BiasModel {
+    /// gz-sensors exactly: one Gauss-Markov state whose initial value is the
+    /// turn-on draw, `b <- exp(-dt/tau) b + N(0, sbd)`, so the turn-on bias
+    /// decays towards zero with the correlation time (when a dynamic bias is
+    /// configured; without one the turn-on bias is constant).
+    #[default]
+    GzExact,
+    /// A real sensor (and KF-GINS's reading of its options): the turn-on
+    /// bias is a random constant for the whole run, plus a separate in-run
+    /// Gauss-Markov part (`dynamic_bias_*`) that starts at zero at switch-on.
+    /// Nothing decays the turn-on value.
+    ConstantPlusGm,
+}
+
+impl BiasModel {
+    /// The parameter-file names, in declaration order.
+    pub const NAMES: [&'static str; 2] = ["gz_exact", "constant_plus_gm"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BiasModel::GzExact => Self::NAMES[0],
+            BiasModel::ConstantPlusGm => Self::NAMES[1],
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<BiasModel> {
+        match s {
+            "gz_exact" => Some(BiasModel::GzExact),
+            "constant_plus_gm" => Some(BiasModel::ConstantPlusGm),
+            _ => None,
+        }
+    }
+}
+
 /// The whole IMU error model, SI units, body FRD axes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImuModelConfig {
+    /// How the turn-on bias and the dynamic bias combine (all six axes).
+    pub bias_model: BiasModel,
     /// Gyro noise per axis x, y, z [rad/s].
     pub gyro: [NoiseParams; 3],
     /// Accelerometer noise per axis x, y, z [m/s^2].
@@ -325,6 +365,10 @@ pub struct InsSettings {
     pub imu_accel_bias_std: f64,
     /// `custom`: bias correlation time \[s\]; 0 = random constant.
     pub imu_bias_tau_s: f64,
+    /// The filter's bias model: `"sim"` (default: the simulated sensor's
+    /// `imu.bias_model`), `"gz_exact"` or `"constant_plus_gm"`
+    /// ([`BiasModel`]); applies to every `imu_spec`.
+    pub imu_bias_model: String,
     /// Innovation gate \[sigma\] (EKF2_GPS_P_GATE / EKF2_GPS_V_GATE).
     pub gate_sigma: f64,
     /// Fuse the GPS velocity.
@@ -366,6 +410,7 @@ impl Default for InsSettings {
             imu_gyro_bias_std: 7.27e-6 * 200f64.sqrt(),
             imu_accel_bias_std: 4.9e-5 * 200f64.sqrt(),
             imu_bias_tau_s: 400.0,
+            imu_bias_model: INS_IMU_SPEC_SIM.into(),
             gate_sigma: 5.0,
             fuse_velocity: true,
             fuse_vertical: true,

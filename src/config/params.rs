@@ -889,6 +889,17 @@ fn ins_filter_params() -> Vec<Param> {
             |c, v| c.ins.imu_bias_tau_s = v,
         )
         .startup_only(),
+        Param::string(
+            "ins.imu.bias_model",
+            Check::OneOf(INS_BIAS_MODELS),
+            "The filter's bias model: sim = the simulated sensor's imu.bias_model; gz_exact = the estimates decay with the correlation time (exact for Gazebo's bias); constant_plus_gm = no estimate decays, the correlation time shapes only the process noise of the in-run part",
+            |c| c.ins.imu_bias_model.clone(),
+            |c, v| {
+                c.ins.imu_bias_model = v.into();
+                Ok(())
+            },
+        )
+        .startup_only(),
         Param::double(
             "ins.cov_predict_period_s",
             "s",
@@ -1038,8 +1049,24 @@ impl NoiseField {
     }
 }
 
+/// Values of `ins.imu.bias_model`: follow the simulated sensor, or a model.
+const INS_BIAS_MODELS: &[&str] = &["sim", "gz_exact", "constant_plus_gm"];
+
 fn imu_params() -> Vec<Param> {
     let mut v = Vec::new();
+    v.push(
+        Param::string(
+            "imu.bias_model",
+            Check::OneOf(&crate::config::BiasModel::NAMES),
+            "How turn-on and dynamic bias combine on every axis: gz_exact = Gazebo's single Gauss-Markov state (the turn-on bias decays with the correlation time); constant_plus_gm = a random constant turn-on bias plus a separate in-run Gauss-Markov bias starting at zero (a real sensor, KF-GINS)",
+            |c| c.imu.bias_model.name().into(),
+            |c, v| {
+                c.imu.bias_model = crate::config::BiasModel::parse(v).ok_or_else(|| format!("imu.bias_model: unknown model '{v}'"))?;
+                Ok(())
+            },
+        )
+        .startup_only(),
+    );
     // (group, unit, |value| range, non-negative range, quantization range)
     for (gi, group, unit, signed, nonneg) in [(0usize, "gyro", "rad/s", (-1.0, 1.0), (0.0, 1.0)), (1, "accel", "m/s^2", (-10.0, 10.0), (0.0, 10.0))] {
         let sensor = if gi == 0 { "Gyro" } else { "Accelerometer" };
@@ -1247,9 +1274,10 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
-        // 13 general (with use_sim_time and publish_batch_ms) + 7 GPS + 2 x (21 noise + 3 SF + 6 misalignment)
-        // + 9 g-sensitivity + 15 truth + 3 INS outputs + 20 INS filter (8 structure, 12 GPS aiding).
-        assert_eq!(n, 13 + 7 + 2 * 30 + 9 + 15 + 3 + 20);
+        // 13 general (with use_sim_time and publish_batch_ms) + 7 GPS + imu.bias_model + 2 x (21 noise
+        // + 3 SF + 6 misalignment) + 9 g-sensitivity + 15 truth + 3 INS outputs + 21 INS filter (9
+        // structure with ins.imu.bias_model, 12 GPS aiding).
+        assert_eq!(n, 13 + 7 + 1 + 2 * 30 + 9 + 15 + 3 + 21);
     }
 
     #[test]

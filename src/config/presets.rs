@@ -30,7 +30,7 @@ use rand::Rng;
 use serde::Deserialize;
 
 use super::units::{self, AxisNoiseSpec};
-use super::{sdf, ConfigError, ImuModelConfig, NoiseParams, TriadErrors};
+use super::{sdf, BiasModel, ConfigError, ImuModelConfig, NoiseParams, TriadErrors};
 use crate::rng;
 
 /// Names of the built-in presets.
@@ -60,6 +60,7 @@ const fn x500_axis(stddev: f64, dynamic_bias_stddev: f64) -> NoiseParams {
 /// The x500 IMU of `params/x500_imu.sdf` as a constant, so that
 /// `SimConfig::default()` needs no parsing. A test pins it to the file.
 pub const X500_IMU: ImuModelConfig = ImuModelConfig {
+    bias_model: BiasModel::GzExact,
     gyro: [x500_axis(0.0000436, 0.00000727); 3],
     accel: [x500_axis(0.000196, 0.000049); 3],
     gyro_errors: TriadErrors { scale_factor: [0.0; 3], misalignment: [0.0; 6] },
@@ -155,6 +156,10 @@ pub enum Figure {
 #[serde(deny_unknown_fields)]
 pub struct DatasheetPreset {
     pub name: String,
+    /// How the simulated turn-on bias and bias instability combine (default
+    /// `gz_exact`, Gazebo's model; see [`BiasModel`]).
+    #[serde(default)]
+    pub bias_model: BiasModel,
     #[serde(default)]
     pub description: String,
     #[serde(default)]
@@ -284,7 +289,7 @@ impl DatasheetPreset {
         };
         let g = &self.gyro;
         let a = &self.accel;
-        let mut imu = ImuModelConfig::default();
+        let mut imu = ImuModelConfig { bias_model: self.bias_model, ..ImuModelConfig::default() };
 
         let gyro_white = pick::<3>(
             "gyro",
@@ -303,7 +308,7 @@ impl DatasheetPreset {
             ],
         )?;
         let gyro_tau = pick::<3>("gyro", &[("bias_correlation_time_s", &g.bias_correlation_time_s, id as Conv)])?;
-        imu.gyro = axes("gyro", imu_rate_hz, gyro_white, gyro_bias, gyro_bi, gyro_tau)?;
+        imu.gyro = axes("gyro", imu_rate_hz, self.bias_model, gyro_white, gyro_bias, gyro_bi, gyro_tau)?;
 
         let accel_white = pick::<3>(
             "accel",
@@ -319,7 +324,7 @@ impl DatasheetPreset {
             &[("bias_instability_mg", &a.bias_instability_mg, units::mg_to_m_per_s2 as Conv), ("bias_instability_ug", &a.bias_instability_ug, units::ug_to_m_per_s2)],
         )?;
         let accel_tau = pick::<3>("accel", &[("bias_correlation_time_s", &a.bias_correlation_time_s, id as Conv)])?;
-        imu.accel = axes("accel", imu_rate_hz, accel_white, accel_bias, accel_bi, accel_tau)?;
+        imu.accel = axes("accel", imu_rate_hz, self.bias_model, accel_white, accel_bias, accel_bi, accel_tau)?;
 
         let pad = |v: Option<([f64; 3], bool)>| v.map(|(x, s)| ([x[0], x[1], x[2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], s));
         let pad6 = |v: Option<([f64; 6], bool)>| v.map(|(x, s)| ([x[0], x[1], x[2], x[3], x[4], x[5], 0.0, 0.0, 0.0], s));
@@ -347,6 +352,7 @@ impl DatasheetPreset {
 fn axes(
     group: &str,
     rate_hz: f64,
+    model: BiasModel,
     white: Option<([f64; 3], bool)>,
     bias: Option<([f64; 3], bool)>,
     instability: Option<([f64; 3], bool)>,
@@ -355,7 +361,7 @@ fn axes(
     let v = |x: Option<([f64; 3], bool)>, i: usize| x.map_or(0.0, |(a, _)| a[i]);
     let mut out = [NoiseParams::default(); 3];
     for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-        let spec = AxisNoiseSpec { white_density: v(white, i), turn_on_bias: v(bias, i), bias_instability: v(instability, i), bias_correlation_time_s: v(tau, i) };
+        let spec = AxisNoiseSpec { white_density: v(white, i), turn_on_bias: v(bias, i), bias_instability: v(instability, i), bias_correlation_time_s: v(tau, i), model };
         out[i] = units::noise_params_from_spec(&spec, rate_hz).map_err(|e| format!("{group} {axis}: {e}"))?;
     }
     Ok(out)

@@ -235,6 +235,8 @@ pub struct AxisNoiseSpec {
     pub bias_instability: f64,
     /// Correlation time of the bias instability [s].
     pub bias_correlation_time_s: f64,
+    /// How the turn-on bias and the instability combine.
+    pub model: super::BiasModel,
 }
 
 /// Convert one axis of a datasheet specification into SDF noise parameters
@@ -250,7 +252,12 @@ pub struct AxisNoiseSpec {
 ///
 /// Because gz-sensors keeps the turn-on bias and the Gauss-Markov bias in one
 /// state, a turn-on bias combined with an instability would decay with `tau`;
-/// that combination is rejected rather than silently mis-modelled.
+/// with the gz-exact model that combination is rejected rather than silently
+/// mis-modelled. With [`super::BiasModel::ConstantPlusGm`] both may be given:
+/// `bias_mean` is the constant turn-on bias, `bias_stddev = 0`, and the
+/// instability drives the separate in-run part, which starts at zero at
+/// switch-on (it is not seeded with a stationary draw: the seeding would be
+/// a second constant).
 pub fn noise_params_from_spec(spec: &AxisNoiseSpec, rate_hz: f64) -> Result<NoiseParams, String> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(format!("IMU rate must be a finite number > 0 Hz, got {rate_hz}"));
@@ -279,12 +286,14 @@ pub fn noise_params_from_spec(spec: &AxisNoiseSpec, rate_hz: f64) -> Result<Nois
         if spec.bias_correlation_time_s <= 0.0 {
             return Err("a bias instability needs a bias correlation time > 0 s".into());
         }
-        if spec.turn_on_bias != 0.0 {
-            return Err("a constant turn-on bias and a bias instability cannot both be given for one axis: \
-                 the Gazebo noise model keeps them in one Gauss-Markov state, so the constant part would decay"
-                .into());
+        if spec.model == super::BiasModel::GzExact {
+            if spec.turn_on_bias != 0.0 {
+                return Err("a constant turn-on bias and a bias instability cannot both be given for one axis with bias_model gz_exact: \
+                     the Gazebo noise model keeps them in one Gauss-Markov state, so the constant part would decay (use bias_model constant_plus_gm)"
+                    .into());
+            }
+            p.bias_stddev = spec.bias_instability;
         }
-        p.bias_stddev = spec.bias_instability;
         p.dynamic_bias_stddev = dynamic_bias_stddev_from_instability(spec.bias_instability, spec.bias_correlation_time_s);
         p.dynamic_bias_correlation_time = spec.bias_correlation_time_s;
     }
@@ -378,6 +387,11 @@ mod tests {
 
         let both = AxisNoiseSpec { turn_on_bias: 1.0, bias_instability: 1.0, bias_correlation_time_s: 1.0, ..Default::default() };
         assert!(noise_params_from_spec(&both, 100.0).unwrap_err().contains("cannot both"));
+        // With the constant + Gauss-Markov model both are kept: the constant
+        // turn-on bias and an in-run part that starts at zero.
+        let p = noise_params_from_spec(&AxisNoiseSpec { model: crate::config::BiasModel::ConstantPlusGm, ..both }, 100.0).unwrap();
+        assert_eq!((p.bias_mean, p.bias_stddev, p.dynamic_bias_correlation_time), (1.0, 0.0, 1.0));
+        assert!(p.dynamic_bias_stddev > 0.0);
         let no_tau = AxisNoiseSpec { bias_instability: 1.0, ..Default::default() };
         assert!(noise_params_from_spec(&no_tau, 100.0).unwrap_err().contains("correlation time"));
         assert!(noise_params_from_spec(&AxisNoiseSpec { white_density: -1.0, ..Default::default() }, 100.0).is_err());

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{presets, ImuModelConfig, InsSettings, NoiseParams, SimConfig, INS_IMU_SPEC_CUSTOM, INS_IMU_SPEC_SIM};
+use crate::config::{presets, BiasModel, ImuModelConfig, InsSettings, NoiseParams, SimConfig, INS_IMU_SPEC_CUSTOM, INS_IMU_SPEC_SIM};
 use crate::ins::state::StateSet;
 
 /// The IMU the filter believes it has: densities of the white noises and
@@ -21,9 +21,22 @@ use crate::ins::state::StateSet;
 /// random constant (`dx/dt = 0`, no process noise). `init_std` is the spread
 /// at sensor switch-on (t = 0); if the filter starts later, the uncertainty is
 /// propagated by the same model to the start time.
+///
+/// [`FilterImuSpec::bias_model`] says what the Gauss-Markov figures mean
+/// (for the biases and the scale factors alike):
+/// - [`BiasModel::GzExact`]: the whole error is one Gauss-Markov state that
+///   starts with `init_std` and decays towards zero (gz-sensors); the
+///   filter decays its estimates with `-1/tau` (exact for that sensor).
+/// - [`BiasModel::ConstantPlusGm`]: a random constant with `init_std` plus
+///   an in-run Gauss-Markov part (`gm_std`, `tau`) that starts at zero at
+///   switch-on (a real sensor; KF-GINS's options). No estimate decays; see
+///   [`crate::ins::eskf::ProcessModel`] for how the in-run part enters the
+///   covariance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FilterImuSpec {
+    /// How the bias and scale-factor errors evolve (see above).
+    pub bias_model: BiasModel,
     /// Gyro white-noise density (angle random walk) \[rad/s/sqrt(Hz)\] = \[rad/sqrt(s)\].
     pub gyro_noise_density: [f64; 3],
     /// Accelerometer white-noise density (velocity random walk) \[m/s^2/sqrt(Hz)\] = \[m/s/sqrt(s)\].
@@ -98,7 +111,9 @@ impl FilterImuSpec {
     ///   quantization variance `precision^2 / 12` per sample;
     /// - bias GM sigma = `dynamic_bias_stddev * sqrt(tau / 2)`, tau = SDF
     ///   correlation time (gz applies the dynamic model to the whole bias,
-    ///   the turn-on value included, so a GM state is exact);
+    ///   the turn-on value included, so a GM state is exact; with the
+    ///   sensor's `constant_plus_gm` model the same figures describe its
+    ///   in-run part, and the spec takes the sensor's bias model);
     /// - bias init std = `sqrt(bias_mean^2 + bias_stddev^2 + mean^2)`;
     /// - scale factors: the configured unit's errors are constants, so the
     ///   init std is `max(|scale_factor|, 1e-5)`, tau = 0 (random constant).
@@ -108,7 +123,7 @@ impl FilterImuSpec {
     /// simulator the filter is mis-modelled by design.
     pub fn from_sim(imu: &ImuModelConfig, imu_rate_hz: f64) -> Self {
         let rate = if imu_rate_hz.is_finite() && imu_rate_hz > 0.0 { imu_rate_hz } else { 250.0 };
-        let mut s = Self::zero();
+        let mut s = Self { bias_model: imu.bias_model, ..Self::zero() };
         for i in 0..3 {
             let (d, init, gm, tau) = sdf_axis(&imu.gyro[i], rate);
             s.gyro_noise_density[i] = d;
@@ -151,6 +166,7 @@ impl FilterImuSpec {
     /// All zero (a perfect IMU).
     pub fn zero() -> Self {
         Self {
+            bias_model: BiasModel::GzExact,
             gyro_noise_density: [0.0; 3],
             accel_noise_density: [0.0; 3],
             gyro_bias_init_std: [0.0; 3],
@@ -219,7 +235,8 @@ pub struct GpsAidingConfig {
     pub fuse_velocity: bool,
     /// Fuse the GPS height (down position).
     pub fuse_vertical: bool,
-    /// Innovation gate in standard deviations (EKF2_GPS_P_GATE / _V_GATE, default 5).
+    /// Innovation gate in standard deviations (EKF2_GPS_P_GATE / _V_GATE,
+    /// default 5); `f64::INFINITY` = no gate (every fix is fused).
     pub gate_sigma: f64,
     /// Minimum position noise std used in R \[m\] (a floor on the reported std).
     pub pos_noise_floor_m: f64,
@@ -257,6 +274,10 @@ pub struct GpsAidingConfig {
     /// first usable fix, whether or not it passes the gate (PX4 EKF2
     /// `reset_timeout_max`, 7 s; see [`crate::ins::gps_aiding`]) \[s\].
     pub outage_reset_timeout_s: f64,
+    /// Apply the reset policy of [`crate::ins::gps_aiding`] (false: never
+    /// reset position and velocity to a fix; a fix the gate rejects stays
+    /// rejected, however long).
+    pub resets: bool,
 }
 
 impl Default for GpsAidingConfig {
@@ -279,6 +300,7 @@ impl Default for GpsAidingConfig {
             noaid_timeout_s: 5.0,
             gate_reset_timeout_s: 7.0,
             outage_reset_timeout_s: 7.0,
+            resets: true,
         }
     }
 }
@@ -312,7 +334,9 @@ impl GpsAidingConfig {
         for (i, l) in self.lever_arm_b.iter().enumerate() {
             range(&format!("lever_arm_b[{i}]"), *l, -100.0, 100.0);
         }
-        range("gate_sigma", self.gate_sigma, 0.5, 100.0);
+        if self.gate_sigma != f64::INFINITY {
+            range("gate_sigma", self.gate_sigma, 0.5, 100.0);
+        }
         range("pos_noise_floor_m", self.pos_noise_floor_m, 1e-4, 100.0);
         range("vel_noise_floor_m_s", self.vel_noise_floor_m_s, 1e-4, 100.0);
         range("req_eph_m", self.req_eph_m, 0.0, 1000.0);
@@ -484,7 +508,9 @@ impl InsConfig {
             let mut c = InsConfig::default();
             c.apply_settings(&sim.ins);
             c.imu_spec_from_sim = true;
-            c.resolved(sim)
+            let mut c = c.resolved(sim);
+            c.imu.bias_model = BiasModel::parse(&sim.ins.imu_bias_model).unwrap_or(sim.imu.bias_model);
+            c
         })
     }
 
@@ -498,7 +524,7 @@ impl InsConfig {
             INS_IMU_SPEC_SIM => c.imu_spec_from_sim = true,
             INS_IMU_SPEC_CUSTOM => {
                 c.imu_spec_from_sim = false;
-                c.imu = FilterImuSpec::custom(&sim.ins);
+                c.imu = FilterImuSpec { bias_model: sim.imu.bias_model, ..FilterImuSpec::custom(&sim.ins) };
             }
             preset => {
                 let rate = sim.imu_rate_hz;
@@ -507,7 +533,13 @@ impl InsConfig {
                 c.imu = FilterImuSpec::from_sim(&model, rate);
             }
         }
-        Ok(c.resolved(sim))
+        let mut c = c.resolved(sim);
+        match sim.ins.imu_bias_model.as_str() {
+            // The filter follows the simulated sensor's model, whatever spec it assumes.
+            INS_IMU_SPEC_SIM => c.imu.bias_model = sim.imu.bias_model,
+            m => c.imu.bias_model = BiasModel::parse(m).ok_or_else(|| format!("ins.imu.bias_model: unknown model '{m}' (sim, gz_exact, constant_plus_gm)"))?,
+        }
+        Ok(c)
     }
 
     /// Copy the user-facing settings (all but the assumed IMU).

@@ -13,6 +13,9 @@
 //! d(db)/dt  = -db / tau + w_b          (each bias / scale factor, first-order Gauss-Markov)
 //! ```
 //!
+//! (the last row with `tau` for the gz-exact bias model; with the
+//! constant + Gauss-Markov model it is `d(db)/dt = w_b`, see [`ProcessModel`]).
+//!
 //! with `C = C_b^n`, `J_x,y = d(omega_x^n)/d(y)`, and
 //! `F_vr = (v x)(2 J_ie,r + J_en,r) + dg/dr` (Coriolis and transport-rate
 //! variation, plus the normal-gravity gradient, mainly `dg_D/dr_D = -dg/dh
@@ -29,6 +32,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::config::BiasModel;
 use crate::ins::config::FilterImuSpec;
 use crate::ins::mechanization::MechTerms;
 use crate::ins::state::{ATT, BA, BG, Covariance, ErrorState, ImuErrors, P, SA, SG, V};
@@ -38,6 +42,34 @@ use crate::ins::state::{ATT, BA, BG, Covariance, ErrorState, ImuErrors, P, SA, S
 pub const MIN_VARIANCE: f64 = 1e-30;
 
 /// Continuous-time process model from the filter's IMU spec.
+///
+/// ## The two bias models
+///
+/// - [`BiasModel::GzExact`] (gz-sensors): each bias is one first-order
+///   Gauss-Markov state, `db/dt = -b/tau + w`, turn-on value included. The
+///   estimate and the error decay with `-1/tau` (`decay`), `q = 2 sigma^2 / tau`.
+///   Exact for that sensor.
+/// - [`BiasModel::ConstantPlusGm`] (a real sensor, KF-GINS's options): the
+///   bias is `c + g`, `c` a random constant (the turn-on bias, `init_std`),
+///   `g` an in-run Gauss-Markov process (`gm_std`, `tau`). **One state per
+///   axis carries the sum; both terms live in its covariance**: the initial
+///   variance is `init_std^2 + var(g at the start)`, and the process noise
+///   is the in-run part's driving density `q = 2 sigma^2 / tau` with no
+///   decay (`decay = 0`: neither the estimate nor the error decays by
+///   itself). The in-run increments over an interval `T` have variance
+///   `2 sigma^2 (1 - exp(-T/tau))`, which this random walk matches for
+///   `T << tau` and bounds from above for longer unaided stretches
+///   (conservative, never over-confident). Why not separate states for `c`
+///   and `g`: with GPS position (and velocity) only, `c` and `g` are not
+///   separately observable (only their sum enters the IMU), so six more
+///   states would carry a fully correlated pair at the price of a 21- or
+///   27-state covariance for every IMU sample (the propagation is the
+///   filter's cost: about twice the work of the 15-state filter). The one
+///   thing the split would add, the decay of `g`'s estimate towards zero
+///   over `tau`, is what KF-GINS does not model either. Decaying the single
+///   state instead (today's gz-exact model) is wrong for a constant: an
+///   unobserved 3 deg/s turn-on bias would be "forgotten" over `tau` while
+///   it is still there (issue 9's blind replay diverged that way).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProcessModel {
     /// Gyro white-noise PSD per axis \[rad^2/s\].
@@ -56,12 +88,13 @@ pub struct ProcessModel {
 impl ProcessModel {
     pub fn new(spec: &FilterImuSpec) -> Self {
         let v = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        let decays = spec.bias_model == BiasModel::GzExact;
         let gm = |sigma: &[f64; 3], tau: &[f64; 3]| {
             let mut d = Vector3::zeros();
             let mut q = Vector3::zeros();
             for i in 0..3 {
                 if tau[i] > 0.0 {
-                    d[i] = -1.0 / tau[i];
+                    d[i] = if decays { -1.0 / tau[i] } else { 0.0 };
                     q[i] = 2.0 * sigma[i] * sigma[i] / tau[i];
                 }
             }

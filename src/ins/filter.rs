@@ -15,6 +15,7 @@
 
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 
+use crate::config::BiasModel;
 use crate::ins::align::{self, Aligner};
 use crate::ins::config::{GpsAidingConfig, ImuSampleModel, InsConfig};
 use crate::ins::eskf::{self, ProcessModel, ProcessNoise, ScalarMeas, SystemBlocks};
@@ -57,6 +58,10 @@ pub struct InitState {
     pub pos_std_ned: Vector3<f64>,
     pub vel_std_ned: Vector3<f64>,
     pub att_std_ned: Vector3<f64>,
+    /// Initial IMU-error estimates (KF-GINS `initgyrbias` ...; their stds are
+    /// the spec's `*_init_std`). The 15-state filter applies the scale
+    /// factors as fixed corrections (it does not estimate them).
+    pub imu_errors: ImuErrors,
 }
 
 #[inline]
@@ -69,11 +74,17 @@ fn v3(a: &[f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
-/// Variance at time `t` of a Gauss-Markov error with spread `init` at t = 0.
-fn gm_variance_at(init: f64, gm: f64, tau: f64, t: f64) -> f64 {
+/// Variance at time `t` of an IMU error with spread `init` at t = 0: for the
+/// gz-exact model one Gauss-Markov state (the initial spread decays, the
+/// stationary one builds up); for constant + Gauss-Markov the constant's
+/// variance plus the in-run part's, which starts at zero.
+fn gm_variance_at(model: BiasModel, init: f64, gm: f64, tau: f64, t: f64) -> f64 {
     if tau > 0.0 {
         let e = (-2.0 * t.max(0.0) / tau).exp();
-        init * init * e + gm * gm * (1.0 - e)
+        match model {
+            BiasModel::GzExact => init * init * e + gm * gm * (1.0 - e),
+            BiasModel::ConstantPlusGm => init * init + gm * gm * (1.0 - e),
+        }
     } else {
         init * init
     }
@@ -275,7 +286,8 @@ impl<const N: usize> Engine<N> {
             }
         }
         // The nominal Gauss-Markov errors decay as the model says (exact for
-        // the gz-sensors bias, which decays towards zero).
+        // the gz-sensors bias, which decays towards zero; the decay is zero
+        // for the constant + Gauss-Markov model, ProcessModel).
         let decay = |x: &mut Vector3<f64>, d: &Vector3<f64>| {
             for i in 0..3 {
                 x[i] *= 1.0 + d[i] * dt;
@@ -291,6 +303,92 @@ impl<const N: usize> Engine<N> {
         self.omega_b = w1;
         self.f_b = f1;
         self.last_terms = Some(terms);
+    }
+
+    /// Covariance floor for what the linear error model leaves out when the
+    /// attitude and accelerometer-bias errors are both large (issue 9: a
+    /// 50 mg turn-on bias levels into a 3 deg tilt that stays unobservable
+    /// while the vehicle neither turns nor accelerates).
+    ///
+    /// The specific-force error in NED is, to second order,
+    /// `c = phi x f_n - C dba + 1/2 phi x (phi x f_n) - phi x (C dba)`; the
+    /// filter models the first two terms. Levelling ties the horizontal tilt
+    /// to the horizontal bias (`g phi_h ~ (C dba)_h`), and then the
+    /// second-order terms are (with `f_n = (0, 0, -g)`, `g phi_E = -(C dba)_N`,
+    /// `g phi_N = (C dba)_E`; the vertical part of `1/2 phi x (phi x f_n)` is
+    /// `g |phi_h|^2 / 2`, that of `-phi x (C dba)` is `-|dba_h|^2 / g`):
+    /// - vertical: `-|dba_h|^2 / (2 g)` with `dba_h` the NED-horizontal bias
+    ///   error not yet separated from the tilt; for `dba_h ~ N(0, s^2 I)` its
+    ///   second moment is `2 s^4 / g^2`;
+    /// - horizontal: about `1.5 phi_D dba_h + phi_h dba_D` (heading error
+    ///   times horizontal bias, tilt times vertical bias); second moment
+    ///   `2.25 P_psi s^2 + P_tilt P_bD`.
+    ///
+    /// The filter attributes them to the modelled combination `c` (the
+    /// vertical bias, the tilt-bias pair), so the variance of each component
+    /// of `c` is kept at least at these second moments, by adding variance to
+    /// the accelerometer bias along the body axis that maps onto that NED
+    /// axis (a positive semi-definite addition, so the covariance stays
+    /// valid; the components do not disturb each other because those axes
+    /// are orthogonal). For small biases the floors are far below the
+    /// filter's own variance and nothing changes.
+    fn second_order_floor(&mut self) {
+        if !self.initialised {
+            return;
+        }
+        let c = self.nav.q_nb.to_rotation_matrix().into_inner();
+        let f_n = c * self.f_b;
+        let g = f_n.norm().max(1.0);
+        let pba_n = c * self.p.fixed_view::<3, 3>(BA, BA) * c.transpose();
+        let s2 = 0.5 * (pba_n[(0, 0)] + pba_n[(1, 1)]).max(0.0);
+        let p_psi = self.p[(ATT + 2, ATT + 2)].max(0.0);
+        let p_tilt = 0.5 * (self.p[(ATT, ATT)] + self.p[(ATT + 1, ATT + 1)]).max(0.0);
+        let p_bd = pba_n[(2, 2)].max(0.0);
+        let floor_h = 2.25 * p_psi * s2 + p_tilt * p_bd;
+        let floor = [floor_h, floor_h, 2.0 * s2 * s2 / (g * g)];
+        // Rows of c = H x: phi block -(f_n x), bias block -C (scale factors aside).
+        let sk = crate::frames::skew(&f_n);
+        for (i, fl) in floor.iter().enumerate() {
+            if !(fl.is_finite() && *fl > 0.0) {
+                continue;
+            }
+            let mut h = nalgebra::SVector::<f64, N>::zeros();
+            for k in 0..3 {
+                h[ATT + k] = -sk[(i, k)];
+                h[BA + k] = -c[(i, k)];
+            }
+            let var = (self.p * h).dot(&h);
+            if var.is_finite() && var < *fl {
+                // Add (fl - var) u u^T to the bias block, u = C^T e_i (unit): var(c_i) grows by exactly that.
+                let u = c.row(i).transpose();
+                let add = (fl - var) * u * u.transpose();
+                let mut blk = self.p.fixed_view_mut::<3, 3>(BA, BA);
+                blk += add;
+                self.counters.second_order_floored += 1;
+            }
+        }
+        // Gyro: the attitude error's rate is `-(I + 1/2 phi x) C dbg` to
+        // second order; the filter models `-C dbg`. The second moment of the
+        // left-out `1/2 (phi x C dbg)_i` is `1/4 (P_phi_j P_b_k + P_phi_k P_b_j)`
+        // (NED axes i, j, k; the bias covariance rotated into NED): a 3 deg/s
+        // bias against a 4 deg tilt is a 1e-3 rad/s rate error, far above the
+        // gyro noise while the filter converges. Floored as for the
+        // accelerometer, along the body axis onto NED axis i.
+        let pbg_n = c * self.p.fixed_view::<3, 3>(BG, BG) * c.transpose();
+        let pphi = Vector3::new(self.p[(ATT, ATT)], self.p[(ATT + 1, ATT + 1)], self.p[(ATT + 2, ATT + 2)]).map(|x| x.max(0.0));
+        let pb = Vector3::new(pbg_n[(0, 0)], pbg_n[(1, 1)], pbg_n[(2, 2)]).map(|x| x.max(0.0));
+        for i in 0..3 {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            let fl = 0.25 * (pphi[j] * pb[k] + pphi[k] * pb[j]);
+            let var = pbg_n[(i, i)];
+            if fl.is_finite() && var.is_finite() && var < fl {
+                let u = c.row(i).transpose();
+                let add = (fl - var) * u * u.transpose();
+                let mut blk = self.p.fixed_view_mut::<3, 3>(BG, BG);
+                blk += add;
+                self.counters.second_order_floored += 1;
+            }
+        }
     }
 
     fn count_repair(&mut self, rep: eskf::CovRepair) {
@@ -366,6 +464,7 @@ impl<const N: usize> Engine<N> {
             return st;
         }
         self.flush_covariance();
+        self.second_order_floor();
         self.fuse(fix, dt_off, &mut st);
         if self.cov_fault || !self.nav.is_finite() || !self.err.is_finite() || !self.p.diagonal().iter().all(|x| x.is_finite()) {
             self.counters.numeric_restarts += 1;
@@ -599,9 +698,13 @@ impl<const N: usize> Engine<N> {
         if !init.nav.is_finite() || stds.iter().any(|v| !v.iter().all(|x| x.is_finite() && *x >= 0.0)) {
             return Err(InsError::InvalidInit("state and standard deviations must be finite, stds >= 0".into()));
         }
+        let e = &init.imu_errors;
+        if !e.is_finite() || e.gyro_scale.iter().chain(e.accel_scale.iter()).any(|s| *s <= -0.5 || *s >= 0.5) {
+            return Err(InsError::InvalidInit("initial IMU errors must be finite, scale factors within +-50 %".into()));
+        }
         self.nav = init.nav;
         self.nav.q_nb = UnitQuaternion::new_normalize(init.nav.q_nb.into_inner());
-        self.err = ImuErrors::default();
+        self.err = init.imu_errors;
         self.hist.reset();
         self.prev2 = None;
         let mut p = Covariance::<N>::zeros();
@@ -613,6 +716,9 @@ impl<const N: usize> Engine<N> {
         self.init_imu_error_covariance(&mut p, init.nav.t_ns);
         self.start_with_covariance(p);
         self.cov_fault = false;
+        if let Some(prev) = self.prev {
+            self.set_rates(&prev);
+        }
         self.timers = AidingTimers { last_hpos_fused_ns: Some(init.nav.t_ns), ..Default::default() };
         Ok(())
     }
@@ -624,7 +730,7 @@ impl<const N: usize> Engine<N> {
         let t0_s = t_ns as f64 * 1e-9;
         let gm_block = |p: &mut Covariance<N>, start: usize, init: &[f64; 3], gm: &[f64; 3], tau: &[f64; 3]| {
             for i in 0..3 {
-                p[(start + i, start + i)] = gm_variance_at(init[i], gm[i], tau[i], t0_s).max(eskf::MIN_VARIANCE);
+                p[(start + i, start + i)] = gm_variance_at(spec.bias_model, init[i], gm[i], tau[i], t0_s).max(eskf::MIN_VARIANCE);
             }
         };
         gm_block(p, BG, &spec.gyro_bias_init_std, &spec.gyro_bias_gm_std, &spec.gyro_bias_tau_s);
@@ -673,13 +779,21 @@ impl<const N: usize> Engine<N> {
         // Per-axis variance of the window's mean specific force from white noise.
         let noise_var = v3(&spec.accel_noise_density).norm_squared() / 3.0 / t_win;
         let rotated = mean.rotation_rad > align::STILL_ROTATION_RAD;
+        // The gyro bias 1 sigma at t0 (prior), per axis.
+        let t_s = t0 as f64 * 1e-9;
+        let sigma_bg_prior = Vector3::from_fn(|i, _| {
+            gm_variance_at(spec.bias_model, spec.gyro_bias_init_std[i], spec.gyro_bias_gm_std[i], spec.gyro_bias_tau_s[i], t_s).sqrt()
+        });
         let mut a_n = Vector3::zeros();
         let mut a_var = Vector3::zeros();
         let mut motion_var = 0.0;
+        let mut gps_still = false;
         match mean.gps.slope().filter(|_| use_vel) {
             Some((a, var)) => {
                 let chi2: f64 = (0..2).map(|i| if var[i] > 0.0 { a[i] * a[i] / var[i] } else { 0.0 }).sum();
-                if rotated || mean.gps.max_speed_h > align::still_speed_m_s(mean.gps.max_std_h) || chi2 > 13.8155 {
+                let gps_moving = mean.gps.max_speed_h > align::still_speed_m_s(mean.gps.max_std_h) || chi2 > 13.8155;
+                gps_still = !gps_moving;
+                if rotated || gps_moving {
                     a_n = a;
                     a_var = var;
                 }
@@ -692,13 +806,38 @@ impl<const N: usize> Engine<N> {
                 }
             }
         }
+        // At rest with a large gyro bias (issue 9: consumer MEMS, up to
+        // 3 deg/s): the gyro "turns" the window by the bias, more than
+        // STILL_ROTATION_RAD, while the GPS sees a still vehicle. When the
+        // window's mean rate is what the bias explains (per axis against the
+        // prior bias sigma plus the Earth rate: chi-square, 3 dof, 99.9 %,
+        // 16.27), the body is taken as not turning: level with the raw mean
+        // specific force, no gyro carry (its error would be the bias times
+        // the span). A vehicle turning on the spot during the window at a
+        // rate the bias could explain cannot be told from a bias by GPS and
+        // accelerometers; it is taken as a bias (a hover yaw of 15 deg/s is
+        // not, with a 3 deg/s bias sigma).
+        let rate_chi2: f64 = (0..3).map(|i| mean.omega_b[i].powi(2) / (sigma_bg_prior[i].powi(2) + crate::earth::OMEGA_IE.powi(2))).sum();
+        let rest_raw = gps_still && rotated && rate_chi2 <= 16.27;
+        let at_rest = gps_still && (!rotated || rest_raw) && rate_chi2 <= 16.27;
+        if rest_raw {
+            a_n = Vector3::zeros();
+            a_var = Vector3::zeros();
+        }
         let r = a_n + cor - g_n;
-        let q_b0_bh = mean.q_a_b0.inverse() * q_a_bh;
-        let Some(q_n_b0) = align::solve_attitude(&mean.f_b0, &r, yaw, &q_b0_bh) else { return false };
+        let hint_in_window = t_hint >= mean.t_start_ns;
+        let (f_level, q_b0_bh, carry) = if rest_raw {
+            // The hint's body is the window's if it was given in it or after (no rotation at rest).
+            let q_b0_bh = if hint_in_window { UnitQuaternion::identity() } else { mean.q_a_b0.inverse() * q_a_bh };
+            (mean.f_b, q_b0_bh, UnitQuaternion::identity())
+        } else {
+            (mean.f_b0, mean.q_a_b0.inverse() * q_a_bh, mean.q_a_b0.inverse() * q_a_now)
+        };
+        let Some(q_n_b0) = align::solve_attitude(&f_level, &r, yaw, &q_b0_bh) else { return false };
         // C_n_b0 refers to NED at the window's mean time: turn it to t0.
         let w_in = w_ie + w_en;
         let turn = UnitQuaternion::from_scaled_axis(-w_in * secs(t0, mean.t_mean_ns));
-        let q = UnitQuaternion::new_normalize((turn * q_n_b0 * (mean.q_a_b0.inverse() * q_a_now)).into_inner());
+        let q = UnitQuaternion::new_normalize((turn * q_n_b0 * carry).into_inner());
         if !q.coords.iter().all(|x| x.is_finite()) {
             return false;
         }
@@ -716,10 +855,11 @@ impl<const N: usize> Engine<N> {
         self.init_imu_error_covariance(&mut p, t0);
         // Levelling: phi = J (mean(C_n_b) db_a [+ mean(C_n_b diag f) ds_a] + noise - da_n) (see align.rs).
         let jt = align::tilt_jacobian(&r);
+        let (mean_c, mean_cf) = if rest_raw { (Matrix3::identity(), Matrix3::from_diagonal(&mean.f_b)) } else { (mean.mean_c, mean.mean_cf) };
         let mut j = SMatrix::<f64, 3, N>::zeros();
-        j.fixed_view_mut::<3, 3>(0, BA).copy_from(&(jt * c_n_b0 * mean.mean_c));
+        j.fixed_view_mut::<3, 3>(0, BA).copy_from(&(jt * c_n_b0 * mean_c));
         if N == N21 {
-            j.fixed_view_mut::<3, 3>(0, SA).copy_from(&(jt * c_n_b0 * mean.mean_cf));
+            j.fixed_view_mut::<3, 3>(0, SA).copy_from(&(jt * c_n_b0 * mean_cf));
         }
         let p_att_err = j * p * j.transpose();
         let cross = j * p; // cov(phi, x)
@@ -729,14 +869,20 @@ impl<const N: usize> Engine<N> {
                 p[(k, ATT + r)] = cross[(r, k)];
             }
         }
-        // Gyro integration over the window and the carry to t0 (bounds, align::gyro_tilt_variance).
-        let t_s = t0 as f64 * 1e-9;
-        let sigma_bg = (0..3)
-            .map(|i| gm_variance_at(spec.gyro_bias_init_std[i], spec.gyro_bias_gm_std[i], spec.gyro_bias_tau_s[i], t_s).sqrt())
-            .fold(0.0, f64::max);
+        // Gyro integration over the window and the carry to t0 (bounds,
+        // align::gyro_tilt_variance); none when levelled at rest from the raw
+        // mean (no gyro integration used; the hint's carry only if it was
+        // given before the window).
+        let sigma_bg = sigma_bg_prior.max();
         let arw = v3(&spec.gyro_noise_density).norm() / 3f64.sqrt();
-        let gyro_var = align::gyro_tilt_variance(sigma_bg, arw, t_win, secs(t0, mean.t_end_ns));
-        let hint_var = align::gyro_tilt_variance(sigma_bg, arw, 0.0, secs(t0, t_hint).abs());
+        let gyro_var = if rest_raw { 0.0 } else { align::gyro_tilt_variance(sigma_bg, arw, t_win, secs(t0, mean.t_end_ns)) };
+        let hint_var = if rest_raw && hint_in_window {
+            0.0
+        } else if rest_raw {
+            align::gyro_tilt_variance(sigma_bg, arw, 0.0, secs(mean.t_start_ns, t_hint).abs())
+        } else {
+            align::gyro_tilt_variance(sigma_bg, arw, 0.0, secs(t0, t_hint).abs())
+        };
         let mut p_att = p_att_err
             + jt * Matrix3::from_diagonal(&(Vector3::repeat(noise_var) + a_var)) * jt.transpose();
         let tilt_var = gyro_var + motion_var + self.cfg.init.tilt_extra_std_rad.powi(2);
@@ -768,6 +914,9 @@ impl<const N: usize> Engine<N> {
         for i in 0..3 {
             p[(V + i, V + i)] = v_var[i];
         }
+        if at_rest {
+            self.calibrate_gyro_at_rest(&mut p, &mean, &c, &w_ie, t_win);
+        }
         self.start_with_covariance(p);
         self.aligner.clear_hint();
         self.timers.last_hpos_fused_ns = Some(fix.t_ns);
@@ -775,6 +924,46 @@ impl<const N: usize> Engine<N> {
         self.timers.reject_since_ns = [None; 3];
         self.set_rates(&prev);
         true
+    }
+
+    /// Gyro bias from a window at rest: the mean rate, `m = b + C^T w_ie +
+    /// noise` (`C = C_b^n`), measures the bias. Fused with the prior (zero
+    /// mean, the spec's variance `P_bg`) as one Kalman update per axis:
+    /// `b_hat = k (m - C^T w_ie)`, `k = P / (P + R)`, `P <- P R / (P + R)`, with `R` the
+    /// white noise over the window (`N^2 / T`) plus the Earth rate's
+    /// projection error from the attitude's uncertainty (`|w_ie|^2` times
+    /// the attitude variance, a bound). For a small-bias IMU `k` is tiny and
+    /// nothing changes; for a consumer MEMS with a 3 deg/s turn-on bias it
+    /// is what makes the heading usable before the vehicle moves (a
+    /// vertical-axis bias is not observable from GPS at rest).
+    fn calibrate_gyro_at_rest(&mut self, p: &mut Covariance<N>, mean: &align::AlignMean, c_nb: &Matrix3<f64>, w_ie: &Vector3<f64>, t_win: f64) {
+        let m = mean.omega_b - c_nb.transpose() * w_ie;
+        if !m.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        let att_var = (0..3).map(|i| p[(ATT + i, ATT + i)]).sum::<f64>();
+        let proj_var = w_ie.norm_squared() * att_var;
+        let spec = &self.cfg.imu;
+        for i in 0..3 {
+            let pv = p[(BG + i, BG + i)];
+            let r = spec.gyro_noise_density[i].powi(2) / t_win + proj_var;
+            if !(pv > 0.0 && r > 0.0 && pv.is_finite() && r.is_finite()) {
+                continue;
+            }
+            let k = pv / (pv + r);
+            self.err.gyro_bias[i] = k * m[i];
+            // The bias error is uncorrelated with the rest of the initial
+            // state (nothing else used the gyro mean); the row is scaled by
+            // (1 - k), which keeps P positive semi-definite.
+            for j in 0..N {
+                if j != BG + i {
+                    let x = p[(BG + i, j)] * (1.0 - k);
+                    p[(BG + i, j)] = x;
+                    p[(j, BG + i)] = x;
+                }
+            }
+            p[(BG + i, BG + i)] = pv * r / (pv + r);
+        }
     }
 
     // ---------------------------------------------------------------- outputs
@@ -901,7 +1090,7 @@ impl Ins {
 
     /// Initialise explicitly (no levelling, no fix needed), at the time of the
     /// last IMU sample given (or before the first one). Bias and scale-factor
-    /// estimates start at zero with the spec's uncertainty.
+    /// estimates start at `init.imu_errors` with the spec's uncertainty.
     pub fn initialise(&mut self, init: &InitState) -> Result<(), InsError> {
         dispatch!(&mut self.inner, e => e.initialise_explicit(init))
     }

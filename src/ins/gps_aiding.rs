@@ -127,10 +127,12 @@ pub fn check_fix(fix: &GpsFix, cfg: &GpsAidingConfig) -> Result<(), RejectReason
     Ok(())
 }
 
-/// PX4 test ratio `y^2 / (gate^2 S)`.
+/// PX4 test ratio `y^2 / (gate^2 S)` (0 with an infinite gate: no gate).
 #[inline]
 pub fn test_ratio(y: f64, s: f64, gate_sigma: f64) -> f64 {
-    if s > 0.0 && s.is_finite() {
+    if gate_sigma == f64::INFINITY {
+        0.0
+    } else if s > 0.0 && s.is_finite() {
         y * y / (gate_sigma * gate_sigma * s)
     } else {
         f64::INFINITY
@@ -268,7 +270,9 @@ impl AidingTimers {
             }
         }
         let long_outage = outage && self.since_hpos_fused_s(now).is_some_and(|s| s > cfg.outage_reset_timeout_s);
-        let reason = if long_outage {
+        let reason = if !cfg.resets {
+            None
+        } else if long_outage {
             Some(ResetReason::AidingTimeout)
         } else if !any_fail {
             None

@@ -79,5 +79,5 @@ pub mod status;
 pub use config::{FilterImuSpec, GpsAidingConfig, HeadingSource, ImuSampleModel, InitConfig, InsConfig};
 pub use filter::{InitState, Ins, InsError};
 pub use mechanization::NavState;
-pub use state::StateSet;
+pub use state::{ImuErrors, StateSet};
 pub use status::{GpsAidStatus, InsMode, InsOutput, InsStatus, RejectReason};

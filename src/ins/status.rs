@@ -214,6 +214,9 @@ pub struct InsCounters {
     pub numeric_restarts: u64,
     /// Filter restarts after an IMU gap longer than `max_imu_gap_s`.
     pub gap_restarts: u64,
+    /// Specific-force error variances raised to their second-order floor
+    /// (large attitude and accelerometer-bias errors at once; `Engine::second_order_floor`).
+    pub second_order_floored: u64,
 }
 
 /// A snapshot of the filter's health.

@@ -87,7 +87,7 @@ impl ImuModel {
     pub fn new(cfg: &ImuModelConfig, seed: u64) -> Result<Self, ImuConfigError> {
         validate(cfg)?;
         let axis = |p: &NoiseParams, stream: u64, k: u8, turn_on_index: u8| {
-            GaussianNoise::new(p, rng::substream(seed, stream, k), rng::substream(seed, streams::IMU_TURN_ON, turn_on_index))
+            GaussianNoise::with_model(p, cfg.bias_model, rng::substream(seed, stream, k), rng::substream(seed, streams::IMU_TURN_ON, turn_on_index))
         };
         let mk = |triad: &[NoiseParams; 3], stream: u64, turn_on_base: u8| -> Result<[GaussianNoise; 3], InvalidNoise> {
             Ok([
@@ -120,6 +120,7 @@ impl ImuModel {
         for (sensor, noises, params) in [("gyro", &mut self.gyro, &cfg.gyro), ("accel", &mut self.accel, &cfg.accel)] {
             for ((n, p), axis) in noises.iter_mut().zip(params.iter()).zip(AXES) {
                 n.set_params(p).map_err(|source| ImuConfigError::Noise { sensor, axis, problem: source })?;
+                n.set_bias_model(cfg.bias_model);
             }
         }
         self.cfg = *cfg;

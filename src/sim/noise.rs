@@ -37,6 +37,16 @@
 //! driving noise, so their sum evolves exactly as gz-sensors' single state.
 //! The split only serves live reconfiguration and reporting.
 //!
+//! ## The "constant + Gauss-Markov" model ([`BiasModel::ConstantPlusGm`])
+//!
+//! Beside the gz-exact model, [`GaussianNoise::with_model`] offers what a
+//! real sensor (and KF-GINS's error model) does: the turn-on draw is a random
+//! constant for the whole run, and the dynamic bias is a separate in-run
+//! Gauss-Markov process that starts at zero at switch-on. The only change in
+//! the algorithm above is that `turn_on` is not multiplied by `phi`; the
+//! random draws are the same, so both models share every realisation of the
+//! white noise, the drive and the turn-on value.
+//!
 //! ## Differences from gz-sensors (deliberate)
 //!
 //! - Quantization applies for any `precision > 0`. gz-sensors compares the
@@ -68,7 +78,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::config::NoiseParams;
+use crate::config::{BiasModel, NoiseParams};
 use crate::types::TimeNs;
 
 /// A non-finite value met on the way in or out of a sensor model.
@@ -131,6 +141,7 @@ pub fn gauss_markov_step(dt_s: f64, sb: f64, tau_s: f64) -> (f64, f64) {
 #[derive(Debug, Clone)]
 pub struct GaussianNoise {
     params: NoiseParams,
+    model: BiasModel,
     /// Decaying turn-on part of the bias state.
     turn_on: f64,
     /// Driven (Gauss-Markov) part of the bias state.
@@ -150,9 +161,15 @@ impl GaussianNoise {
     /// Turn the sensor axis on: validate the parameters and draw the turn-on
     /// bias from `turn_on_rng`. Per-sample draws come from `sample_rng`.
     pub fn new(params: &NoiseParams, sample_rng: ChaCha8Rng, turn_on_rng: ChaCha8Rng) -> Result<Self, InvalidNoise> {
+        Self::with_model(params, BiasModel::GzExact, sample_rng, turn_on_rng)
+    }
+
+    /// [`GaussianNoise::new`] with a choice of bias model (see the module doc).
+    pub fn with_model(params: &NoiseParams, model: BiasModel, sample_rng: ChaCha8Rng, turn_on_rng: ChaCha8Rng) -> Result<Self, InvalidNoise> {
         validate(params)?;
         let mut n = Self {
             params: *params,
+            model,
             turn_on: 0.0,
             dynamic: 0.0,
             turn_on_drawn: 0.0,
@@ -213,7 +230,9 @@ impl GaussianNoise {
                 self.coef_phi = phi;
                 self.coef_sbd = sbd;
             }
-            self.turn_on *= self.coef_phi;
+            if self.model == BiasModel::GzExact {
+                self.turn_on *= self.coef_phi;
+            }
             self.dynamic = self.coef_phi * self.dynamic + self.coef_sbd * z_bias;
         }
 
@@ -249,6 +268,15 @@ impl GaussianNoise {
 
     pub fn params(&self) -> &NoiseParams {
         &self.params
+    }
+
+    pub fn bias_model(&self) -> BiasModel {
+        self.model
+    }
+
+    /// Switch the bias model from the next sample on (the bias state is kept).
+    pub fn set_bias_model(&mut self, model: BiasModel) {
+        self.model = model;
     }
 
     /// The current bias state (turn-on part plus dynamic part), what
@@ -358,6 +386,28 @@ mod tests {
         }
         let expect = b0 * (-1.0f64).exp();
         assert!((n.bias() - expect).abs() < 1e-9, "{} vs {}", n.bias(), expect);
+    }
+
+    #[test]
+    fn constant_plus_gm_keeps_the_turn_on_bias_and_shares_the_draws() {
+        // GIVEN the same streams, a turn-on bias and a dynamic bias, in both models
+        let p = NoiseParams { bias_mean: 2.0, dynamic_bias_stddev: 0.01, dynamic_bias_correlation_time: 1.0, ..Default::default() };
+        let mk = |m| GaussianNoise::with_model(&p, m, rng::substream(3, 1, 0), rng::substream(3, 3, 0)).unwrap();
+        let (mut gz, mut c) = (mk(BiasModel::GzExact), mk(BiasModel::ConstantPlusGm));
+        let b0 = c.bias();
+        // WHEN 1 s (one correlation time) of samples goes by
+        for k in 0..=100u64 {
+            gz.apply(k * 10_000_000, 0.0).unwrap();
+            c.apply(k * 10_000_000, 0.0).unwrap();
+        }
+        // THEN the dynamic parts are identical, the constant model keeps the
+        // whole turn-on value and gz-exact keeps exp(-1) of it
+        assert_eq!(gz.dynamic_bias(), c.dynamic_bias());
+        assert_ne!(c.dynamic_bias(), 0.0);
+        assert_eq!(c.bias() - c.dynamic_bias(), b0);
+        let gz_turn_on = gz.bias() - gz.dynamic_bias();
+        assert!((gz_turn_on - b0 * (-1.0f64).exp()).abs() < 1e-9, "{gz_turn_on}");
+        assert_eq!(c.bias_model(), BiasModel::ConstantPlusGm);
     }
 
     #[test]
