@@ -4,7 +4,7 @@
 //! minute on two cores).
 //!
 //! Run: `cargo bench --no-default-features --bench offline_throughput`
-//! (`-- --quick` for a shorter measurement).
+//! (`-- --quick` for a shorter measurement; `-- --replay437` for part 4 alone).
 //!
 //! Measured on one thread, in that thread's CPU time (`/proc/thread-self/
 //! schedstat`; wall time on a shared machine also counts waiting for a core):
@@ -53,6 +53,10 @@ fn report(name: &str, (n, cpu, wall): (u64, f64, f64)) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    if std::env::args().any(|a| a == "--replay437") {
+        replay437();
+        return;
+    }
     let duration_s = if quick { 60.0 } else { 300.0 };
     println!("offline throughput, drone_flight at {RATE_HZ} Hz IMU, 10 Hz GPS, {duration_s} s per run, one thread\n");
 
@@ -116,11 +120,14 @@ fn main() {
     let r = measure(|| replay::compute(&args).unwrap().counts.imu_used);
     report("replay (parse KF-GINS files, filter, write result)", r);
     let _ = std::fs::remove_dir_all(&dir);
+    replay437();
+}
 
+fn replay437() {
     // 4. Issue 9's replay target: 87,450 samples (200 Hz, 437.25 s), 5 Hz
     // GNSS, as the KF-GINS comparison data; at most 0.15 s of CPU. The whole
     // command (parse, filter, result file, truth comparison) with 15 and 21
-    // states (KF-GINS's), each the best of 3 (the machine is shared).
+    // states (KF-GINS's), each the best of 5 (the machine is shared).
     let dir = std::env::temp_dir().join(format!("ins_gps_sim_bench_replay437_{}", std::process::id()));
     let c = SimConfig { seed: 5, imu_rate_hz: 200.0, gps_rate_hz: 5.0, ..SimConfig::default() };
     let s = SimulateSetup { cfg: c, duration_s: 437.245, lever_arm_b: Default::default(), epoch: GpsEpoch::default(), truth_every: 1 };
@@ -131,7 +138,7 @@ fn main() {
             common: replay::ReplayCommon { out: Some(dir.join("out")), quiet: true, no_plot: true, ..Default::default() },
             ..ReplayArgs::new(dir.join(simulate::OPTIONS_FILE))
         };
-        let best = (0..3)
+        let best = (0..5)
             .map(|_| measure(|| replay::compute(&args).unwrap().counts.imu_used + 1))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();

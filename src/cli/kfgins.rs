@@ -179,6 +179,45 @@ impl NavLine {
 
 // ---------------------------------------------------------------- writing
 
+/// Append `x` with `decimals` digits after the point, as `{:.decimals$}`
+/// would, but through one integer conversion (the result file's 11 numbers
+/// per epoch were a quarter of replay's time with `core::fmt`'s exact
+/// float formatting). `x 10^decimals` is rounded to the nearest integer in
+/// f64 (exact while below 2^53; the product's rounding moves the printed
+/// value by at most 1 ulp of it beyond the half unit of the last digit);
+/// larger or non-finite values, and more than 15 decimals, go through
+/// `core::fmt`. A value that rounds to zero prints without a minus sign.
+pub fn push_fixed(out: &mut String, x: f64, decimals: usize) {
+    const POW10: [f64; 16] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15];
+    let scaled = if decimals < POW10.len() { (x * POW10[decimals]).round() } else { f64::NAN };
+    if !(scaled.is_finite() && scaled.abs() < 9.0e15) {
+        let _ = write!(out, "{x:.decimals$}");
+        return;
+    }
+    let n = scaled as i64;
+    if n < 0 {
+        out.push('-');
+    }
+    let mut buf = itoa::Buffer::new();
+    let digits = buf.format(n.unsigned_abs());
+    if decimals == 0 {
+        out.push_str(digits);
+        return;
+    }
+    if digits.len() <= decimals {
+        out.push_str("0.");
+        for _ in digits.len()..decimals {
+            out.push('0');
+        }
+        out.push_str(digits);
+    } else {
+        let (int, frac) = digits.split_at(digits.len() - decimals);
+        out.push_str(int);
+        out.push('.');
+        out.push_str(frac);
+    }
+}
+
 /// A buffered text writer that names its file in errors.
 pub struct LineWriter {
     path: PathBuf,
@@ -221,22 +260,25 @@ impl LineWriter {
         self.flush_line()
     }
     pub fn nav(&mut self, r: &NavLine) -> Result<(), CliError> {
-        let _ = write!(
-            self.line,
-            "{} {:.9} {:.12} {:.12} {:.8} {:.9} {:.9} {:.9} {:.10} {:.10} {:.10}",
-            r.week,
-            r.sow,
-            r.pos.lat_rad.to_degrees(),
-            r.pos.lon_rad.to_degrees(),
-            r.pos.h_m,
-            r.v_ned.x,
-            r.v_ned.y,
-            r.v_ned.z,
-            // `+ 0.0` turns -0 into 0 (cosmetic; the value is the same).
-            r.rpy.x.to_degrees() + 0.0,
-            r.rpy.y.to_degrees() + 0.0,
-            r.rpy.z.to_degrees() + 0.0
-        );
+        // `week sow lat lon h vn ve vd roll pitch yaw` with 9, 12, 12, 8, 9 x 3
+        // and 10 x 3 decimals (the module table), via [`push_fixed`].
+        let _ = write!(self.line, "{}", r.week);
+        let fields = [
+            (r.sow, 9),
+            (r.pos.lat_rad.to_degrees(), 12),
+            (r.pos.lon_rad.to_degrees(), 12),
+            (r.pos.h_m, 8),
+            (r.v_ned.x, 9),
+            (r.v_ned.y, 9),
+            (r.v_ned.z, 9),
+            (r.rpy.x.to_degrees(), 10),
+            (r.rpy.y.to_degrees(), 10),
+            (r.rpy.z.to_degrees(), 10),
+        ];
+        for (x, d) in fields {
+            self.line.push(' ');
+            push_fixed(&mut self.line, x, d);
+        }
         self.flush_line()
     }
     /// A line of numbers in `%.9e` (the std file).
@@ -265,6 +307,7 @@ pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, w
     let mut out = Vec::with_capacity(text.len() / 100 + 1);
     let mut prev: Option<(f64, usize)> = None;
     let want = columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ");
+    let max_cols = columns.iter().copied().max().unwrap_or(0);
     for (i, line) in text.lines().enumerate() {
         let lineno = i + 1;
         let trimmed = line.trim();
@@ -272,17 +315,22 @@ pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, w
             continue;
         }
         let bad = |reason: String| CliError::Input { file: file.clone(), line: lineno, reason };
-        let fields: Vec<&str> = trimmed.split(|c: char| c == ',' || c.is_ascii_whitespace()).filter(|s| !s.is_empty()).collect();
-        if !columns.contains(&fields.len()) {
-            return Err(bad(format!("{what}: expected {want} columns, got {}", fields.len())));
-        }
-        let mut v = Vec::with_capacity(fields.len());
-        for (k, f) in fields.iter().enumerate() {
+        let fields = trimmed.split(|c: char| c == ',' || c.is_ascii_whitespace()).filter(|s| !s.is_empty());
+        let mut v = Vec::with_capacity(max_cols);
+        let mut n_fields = 0usize;
+        for (k, f) in fields.enumerate() {
+            n_fields += 1;
+            if k >= max_cols {
+                continue;
+            }
             let x: f64 = f.parse().map_err(|_| bad(format!("{what}: column {}: '{f}' is not a number", k + 1)))?;
             if !x.is_finite() {
                 return Err(bad(format!("{what}: column {}: {f} is not finite", k + 1)));
             }
             v.push(x);
+        }
+        if !columns.contains(&n_fields) {
+            return Err(bad(format!("{what}: expected {want} columns, got {n_fields}")));
         }
         let t = if week_sow { v[0] * SECONDS_PER_WEEK + v[1] } else { v[time_col] };
         if let Some((pt, pl)) = prev {
@@ -877,6 +925,50 @@ mod tests {
         assert!(e.starts_with(&format!("t.yaml:{line}: ")), "{e}");
         let w = Options::parse(&format!("{good}colour: blue\n"), "t.yaml").unwrap();
         assert!(w.warnings.iter().any(|x| x.contains("unknown key 'colour'")));
+    }
+
+    #[test]
+    fn fixed_point_matches_core_fmt() {
+        // GIVEN values of every printed kind, with halves and negative zeros
+        let cases = [
+            (47.397742123456789, 12),
+            (-122.4194155, 12),
+            (488.123456789, 8),
+            (345600.005, 9),
+            (-0.0000000001, 9),
+            (1e-12, 10),
+            (359.99999999999, 10),
+            (-2.5e-11, 10),
+            (0.0, 9),
+            (123.0, 0),
+            (1e17, 9),
+            (f64::NAN, 3),
+        ];
+        for (x, d) in cases {
+            let mut s = String::new();
+            push_fixed(&mut s, x, d);
+            let want = format!("{x:.d$}");
+            // THEN it prints what core::fmt prints (up to the sign of zero),
+            // or differs by at most one unit in the last digit
+            let (a, b): (f64, f64) = (s.parse().unwrap_or(f64::NAN), want.parse().unwrap_or(f64::NAN));
+            if x.is_nan() {
+                assert_eq!(s, "NaN");
+                continue;
+            }
+            assert!(s == want || s == want.trim_start_matches('-') || (a - b).abs() <= 1.01 * 10f64.powi(-(d as i32)) * (1.0 + 1e-15 * x.abs()), "{x}: {s} vs {want}");
+            assert_eq!(s.split('.').nth(1).map_or(0, str::len), d, "{s}");
+        }
+        // AND a random sample agrees digit for digit in all but rare half-way cases
+        let mut differ = 0;
+        for k in 0..10_000u64 {
+            let x = (k as f64 * 0.618_033_988_749_894_8).fract() * 360.0 - 180.0;
+            let mut s = String::new();
+            push_fixed(&mut s, x, 10);
+            if s != format!("{x:.10}") {
+                differ += 1;
+            }
+        }
+        assert!(differ <= 10, "{differ} of 10000 differ");
     }
 
     #[test]
