@@ -931,7 +931,7 @@ mod tests {
     fn fixed_point_matches_core_fmt() {
         // GIVEN values of every printed kind, with halves and negative zeros
         let cases = [
-            (47.397742123456789, 12),
+            (47.397_742_123_456_79, 12),
             (-122.4194155, 12),
             (488.123456789, 8),
             (345600.005, 9),
