@@ -11,7 +11,7 @@
 //! | file  | columns | content |
 //! |-------|---------|---------|
 //! | IMU   | 7 (or `imudatalen`; only the first 7 used) | `t dtheta_x dtheta_y dtheta_z dvel_x dvel_y dvel_z`: GPS seconds of week; angle \[rad\] and velocity \[m/s\] increments over the interval ending at `t`, body FRD |
-//! | GNSS  | 7 or 13 | `t lat lon h std_n std_e std_d` (deg, deg, m, m); 13 columns: `t lat lon h vn ve vd std_n std_e std_d std_vn std_ve std_vd` (the velocity is ignored, as KF-GINS does) |
+//! | GNSS  | 7 or 13 | `t lat lon h std_n std_e std_d` (deg, deg, m, m); 13 columns: `t lat lon h vn ve vd std_n std_e std_d std_vn std_ve std_vd` (the velocity is ignored, as KF-GINS does, unless `replay --fuse-gnss-velocity`) |
 //! | nav (truth, result) | 11 | `week sow lat lon h vn ve vd roll pitch yaw` (deg, m, m/s, deg; Z-Y-X Euler angles of body FRD in NED) |
 //! | std (result) | 16 or 22 | `sow`, std of position N E D \[m\], velocity N E D \[m/s\], attitude error about N E D \[deg\], gyro bias \[deg/h\], accel bias \[mGal\], (21 states:) gyro and accel scale factor \[ppm\] |
 //!
@@ -53,9 +53,11 @@
 //! Unknown keys are reported as warnings. Conversions to SI happen once, in
 //! [`Options::from_file_values`]; [`Options::to_yaml`] is the inverse.
 //!
-//! Not supported: non-zero `initgyrbias`/`initaccbias`/`initgyrscale`/
-//! `initaccscale` (the filter starts its IMU-error estimates at zero; a
-//! non-zero value is reported as a warning).
+//! `initgyrbias` \[deg/h\], `initaccbias` \[mGal\], `initgyrscale`,
+//! `initaccscale` \[ppm\] are the filter's initial IMU-error estimates (as in
+//! KF-GINS), with the stds `initbgstd` ... The IMU model is KF-GINS's:
+//! constant + Gauss-Markov ([`crate::config::BiasModel::ConstantPlusGm`]: no
+//! estimate decays; `corrtime` shapes the in-run part's process noise).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -68,7 +70,8 @@ use serde::Deserialize;
 use super::common::CliError;
 use crate::config::units;
 use crate::earth::Geodetic;
-use crate::ins::FilterImuSpec;
+use crate::config::BiasModel;
+use crate::ins::{FilterImuSpec, ImuErrors};
 
 /// Seconds in a GPS week.
 pub const SECONDS_PER_WEEK: f64 = 604_800.0;
@@ -152,6 +155,8 @@ pub struct GnssLine {
     pub pos: Geodetic,
     /// 1-sigma N, E, D [m].
     pub std_ned: Vector3<f64>,
+    /// Antenna velocity N, E, D [m/s] and its 1-sigma [m/s] (13-column files).
+    pub vel: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// One nav line (truth or result).
@@ -173,6 +178,45 @@ impl NavLine {
 }
 
 // ---------------------------------------------------------------- writing
+
+/// Append `x` with `decimals` digits after the point, as `{:.decimals$}`
+/// would, but through one integer conversion (the result file's 11 numbers
+/// per epoch were a quarter of replay's time with `core::fmt`'s exact
+/// float formatting). `x 10^decimals` is rounded to the nearest integer in
+/// f64 (exact while below 2^53; the product's rounding moves the printed
+/// value by at most 1 ulp of it beyond the half unit of the last digit);
+/// larger or non-finite values, and more than 15 decimals, go through
+/// `core::fmt`. A value that rounds to zero prints without a minus sign.
+pub fn push_fixed(out: &mut String, x: f64, decimals: usize) {
+    const POW10: [f64; 16] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15];
+    let scaled = if decimals < POW10.len() { (x * POW10[decimals]).round() } else { f64::NAN };
+    if !(scaled.is_finite() && scaled.abs() < 9.0e15) {
+        let _ = write!(out, "{x:.decimals$}");
+        return;
+    }
+    let n = scaled as i64;
+    if n < 0 {
+        out.push('-');
+    }
+    let mut buf = itoa::Buffer::new();
+    let digits = buf.format(n.unsigned_abs());
+    if decimals == 0 {
+        out.push_str(digits);
+        return;
+    }
+    if digits.len() <= decimals {
+        out.push_str("0.");
+        for _ in digits.len()..decimals {
+            out.push('0');
+        }
+        out.push_str(digits);
+    } else {
+        let (int, frac) = digits.split_at(digits.len() - decimals);
+        out.push_str(int);
+        out.push('.');
+        out.push_str(frac);
+    }
+}
 
 /// A buffered text writer that names its file in errors.
 pub struct LineWriter {
@@ -216,22 +260,25 @@ impl LineWriter {
         self.flush_line()
     }
     pub fn nav(&mut self, r: &NavLine) -> Result<(), CliError> {
-        let _ = write!(
-            self.line,
-            "{} {:.9} {:.12} {:.12} {:.8} {:.9} {:.9} {:.9} {:.10} {:.10} {:.10}",
-            r.week,
-            r.sow,
-            r.pos.lat_rad.to_degrees(),
-            r.pos.lon_rad.to_degrees(),
-            r.pos.h_m,
-            r.v_ned.x,
-            r.v_ned.y,
-            r.v_ned.z,
-            // `+ 0.0` turns -0 into 0 (cosmetic; the value is the same).
-            r.rpy.x.to_degrees() + 0.0,
-            r.rpy.y.to_degrees() + 0.0,
-            r.rpy.z.to_degrees() + 0.0
-        );
+        // `week sow lat lon h vn ve vd roll pitch yaw` with 9, 12, 12, 8, 9 x 3
+        // and 10 x 3 decimals (the module table), via [`push_fixed`].
+        let _ = write!(self.line, "{}", r.week);
+        let fields = [
+            (r.sow, 9),
+            (r.pos.lat_rad.to_degrees(), 12),
+            (r.pos.lon_rad.to_degrees(), 12),
+            (r.pos.h_m, 8),
+            (r.v_ned.x, 9),
+            (r.v_ned.y, 9),
+            (r.v_ned.z, 9),
+            (r.rpy.x.to_degrees(), 10),
+            (r.rpy.y.to_degrees(), 10),
+            (r.rpy.z.to_degrees(), 10),
+        ];
+        for (x, d) in fields {
+            self.line.push(' ');
+            push_fixed(&mut self.line, x, d);
+        }
         self.flush_line()
     }
     /// A line of numbers in `%.9e` (the std file).
@@ -256,11 +303,11 @@ impl LineWriter {
 /// increasing. Returns (line number, values) per data line.
 pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, week_sow: bool) -> Result<Vec<(usize, Vec<f64>)>, CliError> {
     let file = path.display().to_string();
-    // A missing or unreadable input is bad input (exit 2), as for every other input file.
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::InputFile { file: file.clone(), reason: format!("cannot read: {e}") })?;
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::read(path, e))?;
     let mut out = Vec::with_capacity(text.len() / 100 + 1);
     let mut prev: Option<(f64, usize)> = None;
     let want = columns.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" or ");
+    let max_cols = columns.iter().copied().max().unwrap_or(0);
     for (i, line) in text.lines().enumerate() {
         let lineno = i + 1;
         let trimmed = line.trim();
@@ -268,17 +315,22 @@ pub fn read_table(path: &Path, what: &str, columns: &[usize], time_col: usize, w
             continue;
         }
         let bad = |reason: String| CliError::Input { file: file.clone(), line: lineno, reason };
-        let fields: Vec<&str> = trimmed.split(|c: char| c == ',' || c.is_ascii_whitespace()).filter(|s| !s.is_empty()).collect();
-        if !columns.contains(&fields.len()) {
-            return Err(bad(format!("{what}: expected {want} columns, got {}", fields.len())));
-        }
-        let mut v = Vec::with_capacity(fields.len());
-        for (k, f) in fields.iter().enumerate() {
+        let fields = trimmed.split(|c: char| c == ',' || c.is_ascii_whitespace()).filter(|s| !s.is_empty());
+        let mut v = Vec::with_capacity(max_cols);
+        let mut n_fields = 0usize;
+        for (k, f) in fields.enumerate() {
+            n_fields += 1;
+            if k >= max_cols {
+                continue;
+            }
             let x: f64 = f.parse().map_err(|_| bad(format!("{what}: column {}: '{f}' is not a number", k + 1)))?;
             if !x.is_finite() {
                 return Err(bad(format!("{what}: column {}: {f} is not finite", k + 1)));
             }
             v.push(x);
+        }
+        if !columns.contains(&n_fields) {
+            return Err(bad(format!("{what}: expected {want} columns, got {n_fields}")));
         }
         let t = if week_sow { v[0] * SECONDS_PER_WEEK + v[1] } else { v[time_col] };
         if let Some((pt, pl)) = prev {
@@ -320,7 +372,16 @@ pub fn read_gnss(path: &Path) -> Result<Vec<(usize, GnssLine)>, CliError> {
         if std_ned.iter().any(|x| *x <= 0.0) {
             return Err(CliError::Input { file, line: l, reason: format!("GNSS file: standard deviations must be > 0, got {} {} {}", std_ned.x, std_ned.y, std_ned.z) });
         }
-        out.push((l, GnssLine { t_s: v[0], pos: Geodetic::from_deg(v[1], v[2], v[3]), std_ned }));
+        let vel = if v.len() == 13 {
+            let sv = Vector3::new(v[10], v[11], v[12]);
+            if sv.iter().any(|x| *x <= 0.0) {
+                return Err(CliError::Input { file, line: l, reason: format!("GNSS file: velocity standard deviations must be > 0, got {} {} {}", sv.x, sv.y, sv.z) });
+            }
+            Some((Vector3::new(v[4], v[5], v[6]), sv))
+        } else {
+            None
+        };
+        out.push((l, GnssLine { t_s: v[0], pos: Geodetic::from_deg(v[1], v[2], v[3]), std_ned, vel }));
     }
     Ok(out)
 }
@@ -437,6 +498,11 @@ pub struct Options {
     pub init_att_std: Vector3<f64>,
     /// The filter's IMU model (densities, Gauss-Markov biases and scale factors).
     pub imu: FilterImuSpec,
+    /// Initial IMU-error estimates (`initgyrbias` ..., SI).
+    pub init_imu_errors: ImuErrors,
+    /// The scale-factor std keys the file gives explicitly with a non-zero
+    /// value (`initsgstd`, `initsastd`): a 15-state filter cannot honour them.
+    pub scale_std_keys: Vec<&'static str>,
     /// Antenna position in the body frame, FRD [m].
     pub lever_arm_b: Vector3<f64>,
 }
@@ -462,7 +528,7 @@ impl Options {
     /// options file's directory when the file exists there, else from the
     /// working directory (as KF-GINS does).
     pub fn load(path: &Path) -> Result<LoadedOptions, CliError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CliError::InputFile { file: path.display().to_string(), reason: format!("cannot read: {e}") })?;
+        let text = std::fs::read_to_string(path).map_err(|e| CliError::read(path, e))?;
         let mut lo = Self::parse(&text, &path.display().to_string())?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let o = &mut lo.options;
@@ -541,11 +607,23 @@ impl Options {
         }
         let vel = v3("initvel", &raw.initvel, true, [0.0; 3])?;
         let att = v3("initatt", &raw.initatt, true, [0.0; 3])?;
-        for (key, v) in [("initgyrbias", &raw.initgyrbias), ("initaccbias", &raw.initaccbias), ("initgyrscale", &raw.initgyrscale), ("initaccscale", &raw.initaccscale)] {
-            let a = v3(key, v, false, [0.0; 3])?;
-            if a.iter().any(|x| *x != 0.0) {
-                warnings.push(format!("{file}: {key} = {a:?} is not supported: the filter starts its IMU-error estimates at zero"));
+        let ib = v3("initgyrbias", &raw.initgyrbias, false, [0.0; 3])?;
+        let ia = v3("initaccbias", &raw.initaccbias, false, [0.0; 3])?;
+        let is_g = v3("initgyrscale", &raw.initgyrscale, false, [0.0; 3])?;
+        let is_a = v3("initaccscale", &raw.initaccscale, false, [0.0; 3])?;
+        for (key, s) in [("initgyrscale", is_g), ("initaccscale", is_a)] {
+            if s.iter().any(|x| x.abs() >= 5e5) {
+                return Err(err(key, format!("{s:?} ppm: must be within +-500000 ppm (+-50 %)")));
             }
+        }
+        let init_imu_errors = ImuErrors {
+            gyro_bias: Vector3::from(ib.map(units::deg_per_h_to_rad_per_s)),
+            accel_bias: Vector3::from(ia.map(mgal_to_m_per_s2)),
+            gyro_scale: Vector3::from(is_g.map(units::ppm_to_fraction)),
+            accel_scale: Vector3::from(is_a.map(units::ppm_to_fraction)),
+        };
+        if init_imu_errors.gyro_bias.iter().any(|x| x.abs() > 1.0) || init_imu_errors.accel_bias.iter().any(|x| x.abs() > 10.0) {
+            return Err(err(if init_imu_errors.gyro_bias.iter().any(|x| x.abs() > 1.0) { "initgyrbias" } else { "initaccbias" }, "beyond 1 rad/s (206265 deg/h) or 10 m/s^2 (1e6 mGal)".into()));
         }
         let pstd = nonneg("initposstd", v3("initposstd", &raw.initposstd, true, [0.0; 3])?)?;
         let vstd = nonneg("initvelstd", v3("initvelstd", &raw.initvelstd, true, [0.0; 3])?)?;
@@ -582,7 +660,17 @@ impl Options {
         let map = |a: [f64; 3], f: fn(f64) -> f64| a.map(f);
         // A correlation time of 0 is a random constant: no Gauss-Markov sigma.
         let gm = |a: [f64; 3], f: fn(f64) -> f64, tau: f64| if tau > 0.0 { a.map(f) } else { [0.0; 3] };
+        let scale_std_keys: Vec<&'static str> = [("initsgstd", &raw.initsgstd), ("initsastd", &raw.initsastd)]
+            .into_iter()
+            .filter(|(_, v)| match v {
+                Some(Num3::One(x)) => *x != 0.0,
+                Some(Num3::Many(xs)) => xs.iter().any(|x| *x != 0.0),
+                None => false,
+            })
+            .map(|(k, _)| k)
+            .collect();
         let imu = FilterImuSpec {
+            bias_model: BiasModel::ConstantPlusGm,
             gyro_noise_density: map(arw, units::deg_per_sqrt_h_to_rad_per_s_per_sqrt_hz),
             accel_noise_density: map(vrw, units::m_per_s_per_sqrt_h_to_m_per_s2_per_sqrt_hz),
             gyro_bias_init_std: map(bgstd0, units::deg_per_h_to_rad_per_s),
@@ -622,6 +710,8 @@ impl Options {
             init_vel_std_ned: Vector3::from(vstd),
             init_att_std: Vector3::from(astd.map(f64::to_radians)),
             imu,
+            init_imu_errors,
+            scale_std_keys,
             lever_arm_b: Vector3::from(lever),
         };
         Ok(LoadedOptions { options, warnings })
@@ -661,10 +751,11 @@ impl Options {
         let _ = writeln!(o, "initpos: [ {}, {}, {} ]   # latitude, longitude [deg], height [m]", n(self.init_pos.lat_rad.to_degrees()), n(self.init_pos.lon_rad.to_degrees()), n(self.init_pos.h_m));
         let _ = writeln!(o, "initvel: {}   # north, east, down [m/s]", v(self.init_v_ned.into()));
         let _ = writeln!(o, "initatt: {}   # roll, pitch, yaw (Z-Y-X) [deg]", v(self.init_rpy.map(f64::to_degrees).into()));
-        let _ = writeln!(o, "initgyrbias: [ 0, 0, 0 ]   # [deg/h]");
-        let _ = writeln!(o, "initaccbias: [ 0, 0, 0 ]   # [mGal]");
-        let _ = writeln!(o, "initgyrscale: [ 0, 0, 0 ]  # [ppm]");
-        let _ = writeln!(o, "initaccscale: [ 0, 0, 0 ]  # [ppm]");
+        let e = &self.init_imu_errors;
+        let _ = writeln!(o, "initgyrbias: {}   # [deg/h]", conv(e.gyro_bias.into(), units::rad_per_s_to_deg_per_h));
+        let _ = writeln!(o, "initaccbias: {}   # [mGal]", conv(e.accel_bias.into(), m_per_s2_to_mgal));
+        let _ = writeln!(o, "initgyrscale: {}  # [ppm]", conv(e.gyro_scale.into(), |x| x * 1e6));
+        let _ = writeln!(o, "initaccscale: {}  # [ppm]", conv(e.accel_scale.into(), |x| x * 1e6));
         let _ = writeln!(o, "initposstd: {}   # north, east, down [m]", v(self.init_pos_std_ned.into()));
         let _ = writeln!(o, "initvelstd: {}   # [m/s]", v(self.init_vel_std_ned.into()));
         let _ = writeln!(o, "initattstd: {}   # roll, pitch, yaw [deg]", v(self.init_att_std.map(f64::to_degrees).into()));
@@ -715,6 +806,8 @@ mod tests {
             init_vel_std_ned: Vector3::new(0.02, 0.02, 0.02),
             init_att_std: Vector3::new(1e-3, 1e-3, 5e-3),
             imu,
+            init_imu_errors: ImuErrors { gyro_bias: Vector3::new(1e-4, -2e-4, 3e-4), accel_bias: Vector3::new(0.01, 0.0, -0.02), gyro_scale: Vector3::new(1e-3, 0.0, 0.0), accel_scale: Vector3::new(0.0, -5e-4, 0.0) },
+            scale_std_keys: vec!["initsgstd", "initsastd"],
             lever_arm_b: Vector3::new(0.1, -0.2, -0.3),
         }
     }
@@ -752,6 +845,17 @@ mod tests {
             }
         }
         assert_eq!(b.lever_arm_b, o.lever_arm_b);
+        for (x, y) in [
+            (b.init_imu_errors.gyro_bias, o.init_imu_errors.gyro_bias),
+            (b.init_imu_errors.accel_bias, o.init_imu_errors.accel_bias),
+            (b.init_imu_errors.gyro_scale, o.init_imu_errors.gyro_scale),
+            (b.init_imu_errors.accel_scale, o.init_imu_errors.accel_scale),
+        ] {
+            for k in 0..3 {
+                assert!(close(x[k], y[k]), "{x:?} vs {y:?}");
+            }
+        }
+        assert_eq!(b.imu.bias_model, BiasModel::ConstantPlusGm, "KF-GINS options mean constant + Gauss-Markov");
     }
 
     #[test]
@@ -821,6 +925,50 @@ mod tests {
         assert!(e.starts_with(&format!("t.yaml:{line}: ")), "{e}");
         let w = Options::parse(&format!("{good}colour: blue\n"), "t.yaml").unwrap();
         assert!(w.warnings.iter().any(|x| x.contains("unknown key 'colour'")));
+    }
+
+    #[test]
+    fn fixed_point_matches_core_fmt() {
+        // GIVEN values of every printed kind, with halves and negative zeros
+        let cases = [
+            (47.397_742_123_456_79, 12),
+            (-122.4194155, 12),
+            (488.123456789, 8),
+            (345600.005, 9),
+            (-0.0000000001, 9),
+            (1e-12, 10),
+            (359.99999999999, 10),
+            (-2.5e-11, 10),
+            (0.0, 9),
+            (123.0, 0),
+            (1e17, 9),
+            (f64::NAN, 3),
+        ];
+        for (x, d) in cases {
+            let mut s = String::new();
+            push_fixed(&mut s, x, d);
+            let want = format!("{x:.d$}");
+            // THEN it prints what core::fmt prints (up to the sign of zero),
+            // or differs by at most one unit in the last digit
+            let (a, b): (f64, f64) = (s.parse().unwrap_or(f64::NAN), want.parse().unwrap_or(f64::NAN));
+            if x.is_nan() {
+                assert_eq!(s, "NaN");
+                continue;
+            }
+            assert!(s == want || s == want.trim_start_matches('-') || (a - b).abs() <= 1.01 * 10f64.powi(-(d as i32)) * (1.0 + 1e-15 * x.abs()), "{x}: {s} vs {want}");
+            assert_eq!(s.split('.').nth(1).map_or(0, str::len), d, "{s}");
+        }
+        // AND a random sample agrees digit for digit in all but rare half-way cases
+        let mut differ = 0;
+        for k in 0..10_000u64 {
+            let x = (k as f64 * 0.618_033_988_749_894_8).fract() * 360.0 - 180.0;
+            let mut s = String::new();
+            push_fixed(&mut s, x, 10);
+            if s != format!("{x:.10}") {
+                differ += 1;
+            }
+        }
+        assert!(differ <= 10, "{differ} of 10000 differ");
     }
 
     #[test]
