@@ -299,14 +299,6 @@ fn the_binary_reports_bad_input_with_exit_code_2() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
-/// Removes its directory when dropped (the test leaves nothing behind).
-struct TmpDir(PathBuf);
-impl Drop for TmpDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The GNSS file of `dir` rewritten in the 13-column format with the truth
 /// velocity at each fix time (std 0.06 / 0.06 / 0.158 m/s).
 fn gnss_with_velocity(dir: &Path) -> PathBuf {
@@ -343,8 +335,8 @@ fn replay_flags_outage_gate_reset_velocity_and_initial_errors() {
     let mut s = setup();
     s.duration_s = 40.0;
     s.cfg.jam_windows.clear();
-    let dir = TmpDir(tmp_dir("flags"));
-    let d = &dir.0;
+    let dir = tmp_dir("flags");
+    let d = dir.path();
     simulate::write_dataset(&s, d, None).unwrap();
     let opts = d.join(simulate::OPTIONS_FILE);
     let out = d.join("out");

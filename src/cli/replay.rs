@@ -233,6 +233,10 @@ impl ReplayCommon {
     pub fn out_dir(&self, command: &str) -> Result<PathBuf, CliError> {
         self.as_common().out_dir(command)
     }
+    /// Check the output directory before computing (see [`CommonArgs::check_out`]).
+    pub fn check_out(&self, command: &str) -> Result<(), CliError> {
+        self.as_common().check_out(command)
+    }
 }
 
 /// `START:END` in seconds, START <= END, both finite.

@@ -228,8 +228,18 @@ async fn run_async(mut cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<
             }
         };
         let Some(origin) = origin else {
-            drop((pos, att, rate));
-            return teardown(node, spin, context, live, readers).await;
+            // The parameter services have not started yet: tear down here,
+            // the readers and writers before the participant.
+            drop((pos, att, rate, pubs, ins_pubs));
+            for r in readers {
+                r.abort();
+                let _ = r.await;
+            }
+            drop(param_services);
+            drop(node);
+            drop(context);
+            drop(live);
+            return Ok(());
         };
         tracing::info!(
             "PX4 local frame origin: {:.7} deg, {:.7} deg, {:.2} m (truth.origin_* set to it)",
@@ -241,12 +251,9 @@ async fn run_async(mut cfg: SimConfig, id: NodeIdentity, env: RosEnv) -> Result<
         cfg.truth.origin_lon_deg = origin.lon_deg;
         cfg.truth.origin_alt_m = origin.alt_m;
         (sim, follow) = make_simulator(&cfg)?;
+        // The parameter services read the start-up values from `live`, so
+        // `ros2 param get` shows the origin taken from PX4.
         live.set_startup(cfg.clone());
-        for (n, v) in [("truth.origin_lat_deg", origin.lat_deg), ("truth.origin_lon_deg", origin.lon_deg), ("truth.origin_alt_m", origin.alt_m)] {
-            if let Err(e) = node.set_parameter(n, ParameterValue::Double(v)) {
-                tracing::warn!("cannot show {n} = {v}: {e}");
-            }
-        }
         px4_truth = Some((pos, att, rate, origin, topics[0].clone()));
     }
 
