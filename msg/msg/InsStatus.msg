@@ -50,3 +50,11 @@ uint64 imu_rejected              # non-finite, out of range or out of order
 uint64 gps_fused
 uint64 gps_rejected              # gate, quality, non-finite, out of range, time
 uint64 updates_skipped           # numerical reasons (singular innovation variance)
+
+# IMU gaps and heading (appended; see README "IMU gaps and heading")
+uint64 imu_gaps                  # intervals longer than max_imu_dt_s (bridged, or restarting the filter)
+uint64 imu_bridged               # intervals that lost samples, bridged with their error in the covariance
+uint64 long_gaps                 # bridged gaps at least realign.gap_s long (each arms the heading check)
+uint64 heading_realigns          # heading turned to the estimate from GPS velocity changes
+float64 last_imu_gap             # [s] length of the last bridged interval; 0 if none
+bool heading_check_armed         # a long gap or a reset made the heading suspect; the next manoeuvre decides

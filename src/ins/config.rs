@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{presets, ImuModelConfig, InsSettings, NoiseParams, SimConfig, INS_IMU_SPEC_CUSTOM, INS_IMU_SPEC_SIM};
+use crate::ins::gaps::RealignConfig;
 use crate::ins::state::StateSet;
 
 /// The IMU the filter believes it has: densities of the white noises and
@@ -433,8 +434,9 @@ pub struct InsConfig {
     /// IMU intervals longer than this are gaps: the coning/sculling history is
     /// restarted and the gap is reported \[s\].
     pub max_imu_dt_s: f64,
-    /// Gaps up to this long are bridged (zero-order hold on the new sample, in
-    /// steps of `max_imu_dt_s`); longer ones restart the filter \[s\].
+    /// Gaps up to this long are bridged (straight line between the samples
+    /// around the gap, its error in the covariance: [`crate::ins::gaps`]);
+    /// longer ones restart the filter \[s\].
     pub max_imu_gap_s: f64,
     /// Covariance propagation period \[s\]. 0 = every IMU sample. Larger values
     /// accumulate the transition matrix `I + sum F dt` and propagate once per
@@ -442,6 +444,8 @@ pub struct InsConfig {
     pub cov_predict_period_s: f64,
     pub gps: GpsAidingConfig,
     pub init: InitConfig,
+    /// IMU-gap and heading-realignment settings ([`crate::ins::gaps`], [`crate::ins::realign`]).
+    pub realign: RealignConfig,
 }
 
 impl Default for InsConfig {
@@ -458,6 +462,7 @@ impl Default for InsConfig {
             cov_predict_period_s: 0.0,
             gps: GpsAidingConfig::default(),
             init: InitConfig::default(),
+            realign: RealignConfig::default(),
         }
     }
 }
@@ -523,6 +528,7 @@ impl InsConfig {
         self.imu.validate(&mut errs);
         self.gps.validate(&mut errs);
         self.init.validate(&mut errs);
+        self.realign.validate(&mut errs);
         let mut range = |name: &str, x: f64, lo: f64, hi: f64| {
             if !x.is_finite() || x < lo || x > hi {
                 errs.push(format!("ins.{name} = {x} must be in [{lo}, {hi}]"));

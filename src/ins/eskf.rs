@@ -291,6 +291,13 @@ impl ProcessNoise {
             self.diag[i] += pm.q_gm[i] * dt;
         }
     }
+    /// Add extra white noise of PSDs `q_att_b` (attitude) and `q_vel_b`
+    /// (velocity), given per body axis, over `dt` at attitude `c_nb`
+    /// (the bridge error of an IMU gap, [`crate::ins::gaps`]).
+    pub fn add_body_white(&mut self, c_nb: &Matrix3<f64>, q_att_b: &Vector3<f64>, q_vel_b: &Vector3<f64>, dt: f64) {
+        self.attatt += rotate_diag(c_nb, q_att_b, false) * dt;
+        self.vv += rotate_diag(c_nb, q_vel_b, false) * dt;
+    }
 }
 
 /// `out\[r0.., j\] += coef * a\[r0.., k\]` on column-major `N x N` storage.

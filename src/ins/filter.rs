@@ -18,8 +18,10 @@ use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 use crate::ins::align::{self, Aligner};
 use crate::ins::config::{GpsAidingConfig, ImuSampleModel, InsConfig};
 use crate::ins::eskf::{self, ProcessModel, ProcessNoise, ScalarMeas, SystemBlocks};
+use crate::ins::gaps::{self, NominalPeriod, RateActivity};
 use crate::ins::gps_aiding::{self, AidingTimers, G_HPOS, G_VEL, G_VPOS, Meas3};
 use crate::ins::mechanization::{self, ImuIncrement, MechHistory, MechTerms, NavState, RateHistory, quat_from_rotvec};
+use crate::ins::realign::{Decision, HeadingEstimate, HeadingMonitor};
 use crate::ins::state::{ATT, BA, BG, Covariance, ErrorState, ImuErrors, N15, N21, P, SA, SG, StateSet, V};
 use crate::ins::status::{
     ComponentStatus, GpsAidStatus, InsCounters, InsMode, InsOutput, InsStatus, RejectReason, ResetReason,
@@ -38,7 +40,7 @@ pub enum InsError {
     ImuOutOfRange { t_ns: TimeNs, gyro_norm: f64, accel_norm: f64 },
     #[error("IMU sample at t = {t_ns} ns is not after the previous one ({prev_ns} ns); rejected")]
     NonMonotonicImu { t_ns: TimeNs, prev_ns: TimeNs },
-    #[error("IMU gap of {dt_s:.3} s before t = {t_ns} ns: bridged by holding the new sample, coning/sculling history restarted")]
+    #[error("IMU gap of {dt_s:.3} s before t = {t_ns} ns: bridged (straight line between the samples, bridge error added to the covariance)")]
     ImuGapBridged { dt_s: f64, t_ns: TimeNs },
     #[error("IMU gap of {dt_s:.3} s before t = {t_ns} ns exceeds max_imu_gap_s: filter restarted")]
     ImuGapRestart { dt_s: f64, t_ns: TimeNs },
@@ -113,6 +115,15 @@ struct Engine<const N: usize> {
     cov_fault: bool,
     /// The filter has been initialised before (a later initialisation is a reset).
     ever_initialised: bool,
+    /// Nominal IMU period, learned (lost samples: intervals above 1.5 of it).
+    nominal: NominalPeriod,
+    /// The vehicle's rate activity, for the bridge error of a gap.
+    activity: RateActivity,
+    /// Extra white noise (attitude, velocity PSDs, body axes) while bridging a gap.
+    extra_q: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Heading check from GPS velocity changes.
+    head: HeadingMonitor,
+    last_gap_s: f64,
 }
 
 impl<const N: usize> Engine<N> {
@@ -145,6 +156,11 @@ impl<const N: usize> Engine<N> {
             last_skip: None,
             cov_fault: false,
             ever_initialised: false,
+            nominal: NominalPeriod::default(),
+            activity: RateActivity::default(),
+            extra_q: None,
+            head: HeadingMonitor::default(),
+            last_gap_s: 0.0,
         }
     }
 
@@ -165,6 +181,9 @@ impl<const N: usize> Engine<N> {
         self.timers = AidingTimers::default();
         self.last_terms = None;
         self.cov_fault = false;
+        self.extra_q = None;
+        self.head = HeadingMonitor::default();
+        self.activity.break_continuity();
     }
 
     // ---------------------------------------------------------------- IMU
@@ -204,12 +223,18 @@ impl<const N: usize> Engine<N> {
                 return Err(InsError::ImuGapRestart { dt_s: dt, t_ns: s.t_ns });
             }
             self.aligner.add(s, self.cfg.init.align_time_s);
+            if !self.nominal.is_lost(dt) {
+                self.nominal.update(dt, self.cfg.max_imu_dt_s);
+                self.activity.add(s.t_ns, &s.gyro, &s.accel, &self.pm.q_gyro, &self.pm.q_accel, self.cfg.realign.activity_hold_s);
+            } else {
+                self.activity.break_continuity();
+            }
             return Ok(());
         }
         let mut result = Ok(());
+        let lost = self.nominal.is_lost(dt) || dt > self.cfg.max_imu_dt_s;
         if dt > self.cfg.max_imu_dt_s {
             self.counters.imu_gaps += 1;
-            self.hist.reset();
             if dt > self.cfg.max_imu_gap_s {
                 self.counters.gap_restarts += 1;
                 self.restart();
@@ -217,28 +242,80 @@ impl<const N: usize> Engine<N> {
                 self.set_rates(s);
                 return Err(InsError::ImuGapRestart { dt_s: dt, t_ns: s.t_ns });
             }
-            // Bridge with the new sample held over the gap.
-            let n = (dt / self.cfg.max_imu_dt_s).ceil().max(1.0) as u64;
-            let gap_ns = s.t_ns - prev.t_ns;
-            let mut t_prev = prev.t_ns;
-            for k in 1..=n {
-                let t_k = prev.t_ns + gap_ns * k / n;
-                let held = ImuSample { t_ns: t_k, ..*s };
-                self.step(None, &held, &held, secs(t_k, t_prev), ImuSampleModel::IntervalMean);
-                t_prev = t_k;
-            }
-            self.hist.reset();
-            self.prev2 = None;
             result = Err(InsError::ImuGapBridged { dt_s: dt, t_ns: s.t_ns });
+        }
+        if lost {
+            self.bridge(&prev, s, dt);
+            self.prev2 = None;
         } else {
+            self.nominal.update(dt, self.cfg.max_imu_dt_s);
             self.step(older.as_ref(), &prev, s, dt, self.cfg.imu_sample_model);
         }
+        self.activity.add(s.t_ns, &s.gyro, &s.accel, &self.pm.q_gyro, &self.pm.q_accel, self.cfg.realign.activity_hold_s);
         if self.cov_fault || !self.nav.is_finite() || !self.err.is_finite() {
             self.counters.numeric_restarts += 1;
             self.restart();
             return Err(InsError::NumericRestart { what: "IMU propagation" });
         }
         result
+    }
+
+    /// Bridge a lost interval `prev -> s` of `dt` seconds ([`crate::ins::gaps`]):
+    /// the straight line between the two samples over the unobserved stretch,
+    /// in sub-steps of at most `max(nominal, 10 ms)`, with the bridge error
+    /// as extra white noise on attitude and velocity over it.
+    fn bridge(&mut self, prev: &ImuSample, s: &ImuSample, dt: f64) {
+        let model = self.cfg.imu_sample_model;
+        let nominal = self.nominal.get().unwrap_or(dt).min(dt);
+        let t_obs = gaps::unobserved_s(model, dt, nominal);
+        self.counters.imu_bridged += 1;
+        self.last_gap_s = dt;
+        self.hist.reset();
+        if t_obs >= self.cfg.realign.gap_s {
+            self.counters.long_gaps += 1;
+            self.head.armed = true;
+        }
+        if t_obs >= 0.1 {
+            // The strapdown change over a bridge is not a measurement.
+            self.head.clear();
+        }
+        self.activity.break_continuity();
+        let span_ns = match model {
+            ImuSampleModel::Point => s.t_ns - prev.t_ns,
+            ImuSampleModel::IntervalMean => ((t_obs * 1e9).round() as TimeNs).min(s.t_ns - prev.t_ns),
+        };
+        if span_ns > 0 && t_obs > 0.0 {
+            let mut var_w = gaps::bridge_variance(&prev.gyro, &s.gyro, &self.activity.q_w, t_obs);
+            if t_obs >= self.cfg.realign.gap_s {
+                // A long gap may hide any manoeuvre (module docs of `gaps`):
+                // the attitude random-walks by `long_gap_att_std_rad` over it,
+                // so the propagation correlates it with the velocity and
+                // position errors it makes.
+                var_w += Vector3::repeat(self.cfg.realign.long_gap_att_std_rad.powi(2));
+            }
+            let var_f = gaps::bridge_variance(&prev.accel, &s.accel, &self.activity.q_f, t_obs);
+            self.extra_q = Some((var_w / t_obs, var_f / t_obs));
+            let n = (t_obs / nominal.max(0.01)).ceil().max(1.0) as TimeNs;
+            let lerp = |t_ns: TimeNs, u: f64| ImuSample { t_ns, gyro: prev.gyro + (s.gyro - prev.gyro) * u, accel: prev.accel + (s.accel - prev.accel) * u };
+            let mut last = *prev;
+            for k in 1..=n {
+                let t_k = prev.t_ns + span_ns * k / n;
+                let cur = match model {
+                    ImuSampleModel::Point => lerp(t_k, k as f64 / n as f64),
+                    // An interval mean of the straight line is its mid value.
+                    ImuSampleModel::IntervalMean => lerp(t_k, (k as f64 - 0.5) / n as f64),
+                };
+                self.step(None, &last, &cur, secs(t_k, last.t_ns), model);
+                last = cur;
+            }
+            self.extra_q = None;
+            if last.t_ns < s.t_ns {
+                self.step(None, &last, s, secs(s.t_ns, last.t_ns), model);
+            }
+        } else {
+            self.step(None, prev, s, dt, model);
+        }
+        self.hist.reset();
     }
 
     fn set_rates(&mut self, s: &ImuSample) {
@@ -264,11 +341,17 @@ impl<const N: usize> Engine<N> {
             f.scale(dt);
             let mut q = ProcessNoise::zero();
             q.accumulate(&terms.c_nb, &self.pm, dt);
+            if let Some((qa, qv)) = &self.extra_q {
+                q.add_body_white(&terms.c_nb, qa, qv, dt);
+            }
             let rep = eskf::propagate_covariance(&mut self.p, &f, &q);
             self.count_repair(rep);
         } else {
             self.acc_s.add_scaled(&f, dt);
             self.acc_q.accumulate(&terms.c_nb, &self.pm, dt);
+            if let Some((qa, qv)) = &self.extra_q {
+                self.acc_q.add_body_white(&terms.c_nb, qa, qv, dt);
+            }
             self.acc_dt += dt;
             if self.acc_dt + 1e-12 >= self.cfg.cov_predict_period_s {
                 self.flush_covariance();
@@ -287,6 +370,7 @@ impl<const N: usize> Engine<N> {
             decay(&mut self.err.gyro_scale, &self.pm.decay[2]);
             decay(&mut self.err.accel_scale, &self.pm.decay[3]);
         }
+        self.head.add_ins(&(nav_new.v_ned - self.nav.v_ned), dt);
         self.nav = nav_new;
         self.omega_b = w1;
         self.f_b = f1;
@@ -366,6 +450,10 @@ impl<const N: usize> Engine<N> {
             return st;
         }
         self.flush_covariance();
+        if self.check_heading(fix, dt_off, &mut st) {
+            self.gps_status = st;
+            return st;
+        }
         self.fuse(fix, dt_off, &mut st);
         if self.cov_fault || !self.nav.is_finite() || !self.err.is_finite() || !self.p.diagonal().iter().all(|x| x.is_finite()) {
             self.counters.numeric_restarts += 1;
@@ -373,6 +461,63 @@ impl<const N: usize> Engine<N> {
         }
         self.gps_status = st;
         st
+    }
+
+    /// Feed the fix's velocity to the heading check ([`crate::ins::realign`])
+    /// and realign the heading if it fails. Returns true if it realigned
+    /// (position and velocity were then reset to this fix).
+    fn check_heading(&mut self, fix: &GpsFix, dt_off: f64, st: &mut GpsAidStatus) -> bool {
+        let rc = self.cfg.realign;
+        if !rc.heading_check || !self.cfg.gps.fuse_velocity {
+            return false;
+        }
+        let Some(v) = fix.v_ned else { return false };
+        let std = fix.vel_std_ned.map(|x| x.max(self.cfg.gps.vel_noise_floor_m_s));
+        // What separates the strapdown change from the GPS one besides the
+        // GPS noise: tilt error times g, accelerometer bias (both grow with
+        // dt), accelerometer white noise (variance grows with dt).
+        let g = crate::earth::gravity_ned(&self.nav.pos).norm();
+        let d = self.p.diagonal();
+        let tilt_var = d[ATT].max(d[ATT + 1]).max(0.0);
+        let ba_var = d[BA].max(d[BA + 1]).max(d[BA + 2]).max(0.0);
+        let qa = self.pm.q_accel.max();
+        self.head.add_gps(fix.t_ns, &v, &std, g * g * tilt_var + ba_var, qa, rc.pair_s, rc.window_s);
+        match self.head.check(d[ATT + 2], &rc) {
+            Decision::Realign(e) => {
+                self.realign_heading(&e, fix, dt_off);
+                st.reset = true;
+                for c in st.pos.iter_mut().chain(st.vel.iter_mut()) {
+                    c.reject = Some(RejectReason::NotUsed);
+                }
+                true
+            }
+            Decision::Consistent(_) | Decision::Undecided => false,
+        }
+    }
+
+    /// Turn the heading by the estimate, give it the estimate's variance
+    /// (heading cross-covariances zeroed: the old heading's correlations
+    /// belong to a wrong heading), and reset position and velocity to the fix.
+    fn realign_heading(&mut self, e: &HeadingEstimate, fix: &GpsFix, dt_off: f64) {
+        let dq = quat_from_rotvec(&Vector3::new(0.0, 0.0, e.dpsi));
+        self.nav.q_nb = UnitQuaternion::new_normalize((dq * self.nav.q_nb).into_inner());
+        let k = ATT + 2;
+        for j in 0..N {
+            self.p[(k, j)] = 0.0;
+            self.p[(j, k)] = 0.0;
+        }
+        self.p[(k, k)] = e.var.max(eskf::MIN_VARIANCE);
+        self.counters.heading_realigns += 1;
+        self.head.clear();
+        self.head.armed = false;
+        let (mp, mv) = self.measurements(fix, dt_off);
+        self.reset_to_fix(&mp, mv.as_ref(), ResetReason::HeadingRealigned);
+        self.timers.reject_since_ns = [None; 3];
+        self.timers.last_hpos_fused_ns = Some(fix.t_ns);
+        self.timers.last_usable_ns = Some(fix.t_ns);
+        if let Some(prev) = self.prev {
+            self.set_rates(&prev);
+        }
     }
 
     fn measurements(&self, fix: &GpsFix, dt_off: f64) -> (Meas3<N>, Option<Meas3<N>>) {
@@ -518,6 +663,7 @@ impl<const N: usize> Engine<N> {
         self.nav.pos = self.nav.pos.offset_ned(&dp);
         self.nav.v_ned += Vector3::new(dx[V], dx[V + 1], dx[V + 2]);
         self.nav.q_nb = UnitQuaternion::new_normalize((quat_from_rotvec(&dphi) * self.nav.q_nb).into_inner());
+        self.head.rotate(dphi.z);
         self.err.gyro_bias += Vector3::new(dx[BG], dx[BG + 1], dx[BG + 2]);
         self.err.accel_bias += Vector3::new(dx[BA], dx[BA + 1], dx[BA + 2]);
         if N == N21 {
@@ -564,6 +710,23 @@ impl<const N: usize> Engine<N> {
         self.counters.resets += 1;
         self.last_reset_reason = Some(reason);
         self.hist.reset();
+        if reason != ResetReason::HeadingRealigned {
+            // Position and velocity jumped; the heading that let them drift
+            // off is suspect: check it at the next manoeuvre.
+            self.head.armed = true;
+        }
+        if reason == ResetReason::PersistentRejection {
+            // The gate failed for seconds: the covariance did not describe
+            // the error. Position and velocity got the fix's; the heading
+            // (which a reset cannot observe) gets at least the initial
+            // heading uncertainty back, so that GPS can correct it.
+            let k = ATT + 2;
+            let floor = self.cfg.init.heading_std_rad.powi(2);
+            if self.p[(k, k)] < floor {
+                self.p[(k, k)] = floor;
+                self.counters.heading_inflations += 1;
+            }
+        }
     }
 
     /// Bookkeeping common to both initialisations: a re-initialisation is a
@@ -834,6 +997,8 @@ impl<const N: usize> Engine<N> {
             imu_errors: self.err,
             counters: self.counters,
             last_update_skip: self.last_skip,
+            last_imu_gap_s: self.last_gap_s,
+            heading_check_armed: self.head.armed,
         }
     }
 

@@ -64,20 +64,30 @@
 //!   heading error means in a banked start. [`Ins::initialise`] sets an
 //!   explicit state (KF-GINS options, truth).
 //! - **Faults**: non-finite, out-of-range, out-of-order inputs are rejected and
-//!   counted; IMU gaps up to `max_imu_gap_s` are bridged, longer ones restart
-//!   the filter; a skipped update records its reason.
+//!   counted; IMU gaps up to `max_imu_gap_s` are bridged (straight line
+//!   between the samples around the gap, its error added to the covariance:
+//!   [`gaps`]), longer ones restart the filter; a skipped update records its
+//!   reason.
+//! - **Heading** is checked against GPS velocity changes whenever the vehicle
+//!   accelerates horizontally, and realigned when it is wrong beyond its
+//!   covariance (at 3 sigma after a long gap or a reset, at 5 sigma otherwise;
+//!   [`realign`]); a reset after persistent gate rejection raises the heading
+//!   variance to the initial heading uncertainty.
 
 pub mod align;
 pub mod config;
 pub mod eskf;
 pub mod filter;
+pub mod gaps;
 pub mod gps_aiding;
 pub mod mechanization;
+pub mod realign;
 pub mod state;
 pub mod status;
 
 pub use config::{FilterImuSpec, GpsAidingConfig, HeadingSource, ImuSampleModel, InitConfig, InsConfig};
 pub use filter::{InitState, Ins, InsError};
+pub use gaps::RealignConfig;
 pub use mechanization::NavState;
 pub use state::StateSet;
 pub use status::{GpsAidStatus, InsMode, InsOutput, InsStatus, RejectReason};

@@ -169,6 +169,10 @@ pub enum ResetReason {
     /// The filter was initialised again after a restart (IMU gap longer than
     /// `max_imu_gap_s`, or a numerical fault): the whole state jumped.
     Reinitialised,
+    /// The heading check ([`crate::ins::realign`]) found the heading wrong
+    /// beyond its covariance and turned it to the GPS estimate; position
+    /// and velocity were reset to the fix with it.
+    HeadingRealigned,
 }
 
 /// The filter's mode.
@@ -214,6 +218,16 @@ pub struct InsCounters {
     pub numeric_restarts: u64,
     /// Filter restarts after an IMU gap longer than `max_imu_gap_s`.
     pub gap_restarts: u64,
+    /// Intervals that lost samples (longer than 1.5 nominal periods) and were
+    /// bridged with their bridge error added to the covariance ([`crate::ins::gaps`]).
+    pub imu_bridged: u64,
+    /// Bridged gaps at least `realign.gap_s` long (each arms the heading check).
+    pub long_gaps: u64,
+    /// Heading realignments from GPS velocity ([`crate::ins::realign`]).
+    pub heading_realigns: u64,
+    /// Heading variance raised to the initial heading uncertainty at a reset
+    /// after persistent gate rejection.
+    pub heading_inflations: u64,
 }
 
 /// A snapshot of the filter's health.
@@ -248,4 +262,9 @@ pub struct InsStatus {
     pub counters: InsCounters,
     /// The last numerical skip, if any.
     pub last_update_skip: Option<UpdateSkip>,
+    /// Length of the last bridged IMU interval that lost samples \[s\] (0 if none).
+    pub last_imu_gap_s: f64,
+    /// The heading check is armed (after a long gap or a reset): the next
+    /// manoeuvre with GPS velocity decides whether the heading is realigned.
+    pub heading_check_armed: bool,
 }

@@ -249,6 +249,12 @@ pub fn ins_status(s: &CoreInsStatus, frame_id: &str, stamp: Time) -> InsStatus {
         gps_fused: c.gps_fused,
         gps_rejected: c.gps_non_finite + c.gps_out_of_range + c.gps_quality_rejected + c.gps_time_rejected + c.gps_gate_rejected,
         updates_skipped: c.updates_skipped,
+        imu_gaps: c.imu_gaps,
+        imu_bridged: c.imu_bridged,
+        long_gaps: c.long_gaps,
+        heading_realigns: c.heading_realigns,
+        last_imu_gap: s.last_imu_gap_s,
+        heading_check_armed: s.heading_check_armed,
     }
 }
 
@@ -293,6 +299,12 @@ pub fn diagnostics(s: &CoreInsStatus, hardware_id: &str, stamp: Time) -> Diagnos
         kv("vertical_position_std_m", format!("{:.3}", s.pos_std_ned.z)),
         kv("heading_std_deg", format!("{:.3}", s.att_std_ned.z.to_degrees())),
         kv("gps_fused", s.counters.gps_fused.to_string()),
+        kv("imu_gaps", s.counters.imu_gaps.to_string()),
+        kv("imu_bridged", s.counters.imu_bridged.to_string()),
+        kv("long_gaps", s.counters.long_gaps.to_string()),
+        kv("last_imu_gap_s", format!("{:.3}", s.last_imu_gap_s)),
+        kv("heading_realigns", s.counters.heading_realigns.to_string()),
+        kv("heading_check_armed", s.heading_check_armed.to_string()),
     ];
     DiagnosticArray {
         header: Header { stamp, frame_id: String::new() },

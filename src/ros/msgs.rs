@@ -287,6 +287,12 @@ pub struct InsStatus {
     pub gps_fused: u64,
     pub gps_rejected: u64,
     pub updates_skipped: u64,
+    pub imu_gaps: u64,
+    pub imu_bridged: u64,
+    pub long_gaps: u64,
+    pub heading_realigns: u64,
+    pub last_imu_gap: f64,
+    pub heading_check_armed: bool,
 }
 ros_message!(InsStatus, "ins_gps_sim_msgs", "InsStatus");
 

@@ -98,6 +98,12 @@ class InsStatus_(IdlStruct, typename="ins_gps_sim_msgs::msg::dds_::InsStatus_"):
     gps_fused: uint64
     gps_rejected: uint64
     updates_skipped: uint64
+    imu_gaps: uint64
+    imu_bridged: uint64
+    long_gaps: uint64
+    heading_realigns: uint64
+    last_imu_gap: float64
+    heading_check_armed: bool
 
 
 MODE_AIDED = 2
