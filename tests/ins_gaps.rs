@@ -188,7 +188,7 @@ fn gaps_over_a_turn_entry_stay_consistent_and_recover() {
 /// this is a 4.5 sigma error) and the vehicle turns again 6 s later, THEN
 /// the heading is recovered in that turn: from 5 s after its start the
 /// heading error is below 2 deg and the position within 1 m, and the resets
-/// stop (at most 3 in 70 s, never one every 7 s). The EKF's own
+/// stop (`reset_counter`, which also steps at a realignment, at most 3 in 70 s, never once every 7 s). The EKF's own
 /// convergence from a 4.5 sigma error leaves its heading std somewhat
 /// optimistic (measured: 1.6 deg at 5.3 sigma); the bound of 8 sigma on
 /// that is a regression bound, not a consistency claim (README, "IMU gaps
@@ -221,7 +221,8 @@ fn a_turn_hidden_in_a_gap_is_recovered_at_the_next_turn() {
     println!("hidden turn: err after {err_after:?} (deg, sigma), pos {pos_late:.2} m, {c:?}");
     assert!(err_after.0 < 2.0 && err_after.1 < 8.0, "heading after the second turn: {err_after:?}");
     assert!(pos_late < 1.0, "horizontal error {pos_late:.2} m");
-    assert!(c.resets <= 3, "{} resets", c.resets);
+    let steps = h.ins.status().reset_counter;
+    assert!(steps <= 3, "reset_counter stepped {steps} times ({c:?})");
 }
 
 /// GIVEN a filter started with a 30 deg heading error and a claimed heading
@@ -229,7 +230,7 @@ fn a_turn_hidden_in_a_gap_is_recovered_at_the_next_turn() {
 /// covariance sure of it), WHEN the vehicle turns, THEN the heading is
 /// realigned from GPS velocity changes: within 10 s of the turn's start the
 /// error is below 2 deg and inside 3 sigma, and the resets do not repeat
-/// (at most 3 in 60 s instead of one every 7 s).
+/// (`reset_counter`, realignments included, at most 3 in 60 s instead of a step every 7 s).
 #[test]
 fn an_overconfident_wrong_heading_recovers_in_the_next_turn() {
     let kin = Turns { turns: vec![(20.0, 26.0, 0.3), (40.0, 44.0, -0.3)] };
@@ -241,7 +242,7 @@ fn an_overconfident_wrong_heading_recovers_in_the_next_turn() {
     let (r, p, y) = t0.q_nb.euler_angles();
     let nav = NavState { t_ns: 0, pos: t0.pos, v_ned: t0.v_ned, q_nb: UnitQuaternion::from_euler_angles(r, p, y + 30f64.to_radians()) };
     let s = Vector3::repeat(0.01f64.to_radians());
-    h.ins.initialise(&InitState { nav, pos_std_ned: Vector3::repeat(0.5), vel_std_ned: Vector3::repeat(0.1), att_std_ned: s }).unwrap();
+    h.ins.initialise(&InitState { nav, pos_std_ned: Vector3::repeat(0.5), vel_std_ned: Vector3::repeat(0.1), att_std_ned: s, imu_errors: Default::default() }).unwrap();
     let mut worst_late = (0.0f64, 0.0f64);
     h.run(60.0, GpsMode::Normal, |h| {
         if h.t_s() >= 30.0 {
@@ -254,5 +255,6 @@ fn an_overconfident_wrong_heading_recovers_in_the_next_turn() {
     println!("overconfident heading: late {worst_late:?} (deg, sigma), {c:?}");
     assert!(c.heading_realigns >= 1, "{c:?}");
     assert!(worst_late.0 < 2.0 && worst_late.1 < 3.0, "{worst_late:?}");
-    assert!(c.resets <= 3, "{} resets", c.resets);
+    let steps = h.ins.status().reset_counter;
+    assert!(steps <= 3, "reset_counter stepped {steps} times ({c:?})");
 }

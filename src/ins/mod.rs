@@ -89,5 +89,5 @@ pub use config::{FilterImuSpec, GpsAidingConfig, HeadingSource, ImuSampleModel, 
 pub use filter::{InitState, Ins, InsError};
 pub use gaps::RealignConfig;
 pub use mechanization::NavState;
-pub use state::StateSet;
+pub use state::{ImuErrors, StateSet};
 pub use status::{GpsAidStatus, InsMode, InsOutput, InsStatus, RejectReason};

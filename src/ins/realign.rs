@@ -151,7 +151,7 @@ impl HeadingMonitor {
     pub fn estimate(&self) -> Option<HeadingEstimate> {
         let (mut sd, mut sc, mut info) = (0.0, 0.0, 0.0);
         for p in &self.pairs {
-            if !(p.var > 0.0) {
+            if p.var.is_nan() || p.var <= 0.0 {
                 continue;
             }
             sd += p.a.dot(&p.b) / p.var;

@@ -223,11 +223,16 @@ pub struct InsCounters {
     pub imu_bridged: u64,
     /// Bridged gaps at least `realign.gap_s` long (each arms the heading check).
     pub long_gaps: u64,
-    /// Heading realignments from GPS velocity ([`crate::ins::realign`]).
+    /// Heading realignments from GPS velocity ([`crate::ins::realign`]); each
+    /// also resets position and velocity to the fix and steps `reset_counter`,
+    /// but is not counted in `resets` (the aiding policy's resets).
     pub heading_realigns: u64,
     /// Heading variance raised to the initial heading uncertainty at a reset
     /// after persistent gate rejection.
     pub heading_inflations: u64,
+    /// Specific-force error variances raised to their second-order floor
+    /// (large attitude and accelerometer-bias errors at once; `Engine::second_order_floor`).
+    pub second_order_floored: u64,
 }
 
 /// A snapshot of the filter's health.
