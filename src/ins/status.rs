@@ -198,6 +198,10 @@ pub enum ResetReason {
     /// The filter was initialised again after a restart (IMU gap longer than
     /// `max_imu_gap_s`, or a numerical fault): the whole state jumped.
     Reinitialised,
+    /// The heading check ([`crate::ins::realign`]) found the heading wrong
+    /// beyond its covariance and turned it to the GPS estimate; position
+    /// and velocity were reset to the fix with it.
+    HeadingRealigned,
 }
 
 /// The filter's mode.
@@ -243,6 +247,18 @@ pub struct InsCounters {
     pub numeric_restarts: u64,
     /// Filter restarts after an IMU gap longer than `max_imu_gap_s`.
     pub gap_restarts: u64,
+    /// Intervals that lost samples (longer than 1.5 nominal periods) and were
+    /// bridged with their bridge error added to the covariance ([`crate::ins::gaps`]).
+    pub imu_bridged: u64,
+    /// Bridged gaps at least `realign.gap_s` long (each arms the heading check).
+    pub long_gaps: u64,
+    /// Heading realignments from GPS velocity ([`crate::ins::realign`]); each
+    /// also resets position and velocity to the fix and steps `reset_counter`,
+    /// but is not counted in `resets` (the aiding policy's resets).
+    pub heading_realigns: u64,
+    /// Heading variance raised to the initial heading uncertainty at a reset
+    /// after persistent gate rejection.
+    pub heading_inflations: u64,
     /// Specific-force error variances raised to their second-order floor
     /// (large attitude and accelerometer-bias errors at once; `Engine::second_order_floor`).
     pub second_order_floored: u64,
@@ -280,4 +296,9 @@ pub struct InsStatus {
     pub counters: InsCounters,
     /// The last numerical skip, if any.
     pub last_update_skip: Option<UpdateSkip>,
+    /// Length of the last bridged IMU interval that lost samples \[s\] (0 if none).
+    pub last_imu_gap_s: f64,
+    /// The heading check is armed (after a long gap or a reset): the next
+    /// manoeuvre with GPS velocity decides whether the heading is realigned.
+    pub heading_check_armed: bool,
 }
