@@ -312,7 +312,17 @@ class Inspector:
         raise Fail(f"no message on {topic} within {self.timeout} s")
 
 
+# A new reader can get a burst at the match (a reliable writer's history in
+# flight, discovery delays): the rate is measured from arrivals after this
+# settling time, when at least two remain.
+SETTLE_S = 0.5
+
+
 def rate_hz(times: list[float]) -> float | None:
+    if len(times) >= 2:
+        settled = [t for t in times if t >= times[0] + SETTLE_S]
+        if len(settled) >= 2:
+            times = settled
     if len(times) < 2 or times[-1] <= times[0]:
         return None
     return (len(times) - 1) / (times[-1] - times[0])
