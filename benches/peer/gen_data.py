@@ -104,24 +104,13 @@ CASES = {
         "gnss_std_m": [1.0, 1.0, 2.0],
         "seed": 16405,
     },
-    # The same IMU, errors and seed (so the same turn-on biases and IMU
-    # noise) with 1 Hz GNSS: the lower end of a consumer receiver's rate.
-    "adis16405_1hz": {
-        "title": "ADIS16405-class IMU (consumer-grade MEMS), 1 Hz GNSS",
-        "datasheet": "Analog Devices ADIS16405, typical",
-        "closest_builtin": "low-accuracy (10 deg/h, 0.75 deg/sqrt(h), 0.2 mg, 0.05 m/s/sqrt(h)), noisier here",
-        "gyro_arw_deg_rt_h": 2.0,
-        "gyro_instab_deg_h": 25.2,
-        "gyro_turnon_deg_s": 3.0,
-        "accel_vrw_m_s_rt_h": 0.2,
-        "accel_instab_mg": 0.2,
-        "accel_turnon_mg": 50.0,
-        "corr_s": 100.0,
-        "scale_std_ppm": 1000.0,
-        "gnss_hz": 1.0,
-        "gnss_std_m": [1.0, 1.0, 2.0],
-        "seed": 16405,
-    },
+}
+# The same IMU, errors and seed (so the same turn-on biases and IMU noise)
+# with 1 Hz GNSS: the lower end of a consumer receiver's rate.
+CASES["adis16405_1hz"] = {
+    **CASES["adis16405"],
+    "title": "ADIS16405-class IMU (consumer-grade MEMS), 1 Hz GNSS",
+    "gnss_hz": 1.0,
 }
 
 HERE = Path(__file__).resolve().parent
